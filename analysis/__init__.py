@@ -1,0 +1,1 @@
+"""toonface analysis stage."""

@@ -1,0 +1,84 @@
+"""The clip manifest: what `toonface render clips` writes and the study reads.
+
+``clips/manifest.json``::
+
+    {"schema": "toonface.clips/1",
+     "clips": [{"clip_id": "anger-distance-1", "condition": "distance",
+                "emotion": "anger", "example": 1, "path": "anger-distance-1.mp4",
+                "frames": 120, "fps": 30.0, "duration": 4.0, "sha256": "...",
+                "width": 640, "height": 480, "audio": true}]}
+
+``path`` is relative to the manifest's folder (absolute paths are allowed).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from stylize.errors import ToonfaceError
+
+CLIP_ID_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
+
+
+class ClipEntry(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    clip_id: str = Field(pattern=CLIP_ID_PATTERN)
+    condition: str
+    emotion: str
+    example: int = Field(ge=1)
+    path: str
+    frames: int = Field(ge=1)
+    fps: float = Field(gt=0)
+    duration: float = Field(gt=0)
+    sha256: str = Field(pattern=r"^[0-9a-f]{64}$")
+    width: int = Field(default=640, ge=1)
+    height: int = Field(default=480, ge=1)
+    audio: bool = False
+
+
+class ClipManifest(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    schema_: str = Field(default="toonface.clips/1", alias="schema")
+    clips: list[ClipEntry]
+
+    @field_validator("clips")
+    @classmethod
+    def _unique_ids(cls, clips: list[ClipEntry]) -> list[ClipEntry]:
+        seen: set[str] = set()
+        for c in clips:
+            if c.clip_id in seen:
+                raise ValueError(f"clip id {c.clip_id!r} appears twice")
+            seen.add(c.clip_id)
+        return clips
+
+
+def load_clip_manifest(path: str | Path, check_files: bool = True) -> tuple[ClipManifest, Path]:
+    """Read and validate a clip manifest; return it and the folder paths are relative to.
+
+    With ``check_files`` every clip's file must exist (checked before any trial).
+    """
+    path = Path(path)
+    try:
+        raw = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ToonfaceError("clip manifest not found", path=path) from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ToonfaceError(f"clip manifest is not valid JSON ({exc})", path=path) from None
+    try:
+        manifest = ClipManifest.model_validate(raw)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        where = ".".join(str(p) for p in err["loc"])
+        raise ToonfaceError(f"clip manifest: {where}: {err['msg']}", path=path) from None
+    base = path.parent
+    if check_files:
+        for c in manifest.clips:
+            p = Path(c.path) if Path(c.path).is_absolute() else base / c.path
+            if not p.is_file():
+                raise ToonfaceError(f"clip {c.clip_id!r}: file {p} does not exist", path=path)
+    return manifest, base

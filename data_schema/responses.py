@@ -1,0 +1,98 @@
+"""The response table: one row per answer a participant gives.
+
+The study appends one row per answer (flushed and fsync'ed at once) to
+``data/study-<name>_subject-<id>_session-<n>_data.csv`` in a psych-DS
+dataset; the analysis reads these files.  Columns, in this order:
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+import pandera.pandas as pa
+
+from stylize.errors import ToonfaceError
+
+RESPONSE_COLUMNS: tuple[str, ...] = (
+    "participant",  # id, letters/digits/dashes
+    "sex",  # female | male | other
+    "age",  # years
+    "group",  # 1 | 2: which emotion block comes first
+    "experiment",  # unrefined | refined
+    "exp1_participant",  # experiment-1 id of this person (refined rows; same id otherwise)
+    "block",  # 1..3
+    "trial",  # trial index within the session, 1-based
+    "repetition",  # 1..n
+    "clip_id",
+    "condition",  # artist | mocap | distance | sax | hmm | distance-refined | hmm-refined
+    "emotion",  # anger | happiness
+    "example",  # 1..n
+    "question",  # expressive | appealing | cartoony | message
+    "rating",  # 1..7
+    "rt",  # seconds from scale onset to key press
+    "onset",  # unix time the scale appeared
+    "response_time",  # unix time of the key press
+    "dropped_frames",  # frames of the clip that missed their flip
+    "software",  # "toonface=..;psychopy=..;python=.."
+)
+
+QUESTIONS: tuple[str, ...] = ("expressive", "appealing", "cartoony", "message")
+
+RESPONSE_SCHEMA = pa.DataFrameSchema(
+    {
+        "participant": pa.Column(str, pa.Check.str_matches(r"^[A-Za-z0-9-]+$")),
+        "sex": pa.Column(str),
+        "age": pa.Column(int, pa.Check.in_range(0, 130), nullable=True, coerce=True),
+        "group": pa.Column(int, pa.Check.ge(1), coerce=True),
+        "experiment": pa.Column(str, pa.Check.isin(["unrefined", "refined"])),
+        "exp1_participant": pa.Column(str),
+        "block": pa.Column(int, pa.Check.ge(1), coerce=True),
+        "trial": pa.Column(int, pa.Check.ge(1), coerce=True),
+        "repetition": pa.Column(int, pa.Check.ge(1), coerce=True),
+        "clip_id": pa.Column(str),
+        "condition": pa.Column(str),
+        "emotion": pa.Column(str),
+        "example": pa.Column(int, pa.Check.ge(1), coerce=True),
+        "question": pa.Column(str),
+        "rating": pa.Column(int, pa.Check.in_range(1, 7), coerce=True),
+        "rt": pa.Column(float, pa.Check.ge(0), nullable=True, coerce=True),
+        "onset": pa.Column(float, nullable=True, coerce=True),
+        "response_time": pa.Column(float, nullable=True, coerce=True),
+        "dropped_frames": pa.Column(int, pa.Check.ge(0), coerce=True),
+        "software": pa.Column(str, nullable=True),
+    },
+    strict=True,
+    ordered=True,
+)
+
+
+def validate_responses(df: pd.DataFrame, source: str | Path) -> pd.DataFrame:
+    """Validate a response table; raise ToonfaceError naming the file, row and column."""
+    try:
+        return RESPONSE_SCHEMA.validate(df, lazy=False)
+    except pa.errors.SchemaError as exc:
+        row = ""
+        fc = getattr(exc, "failure_cases", None)
+        if fc is not None and len(fc) and "index" in fc:
+            idx = fc["index"].iloc[0]
+            if idx is not None and idx == idx:
+                row = f" row {int(idx) + 2}"  # +1 header, +1 for 1-based lines
+        col = getattr(exc.schema, "name", None) or ""
+        msg = str(exc).splitlines()[0]
+        raise ToonfaceError(f"response table{row} column {col!r}: {msg}", path=source) from None
+
+
+def read_responses(path: str | Path) -> pd.DataFrame:
+    """Read one response CSV and validate it."""
+    path = Path(path)
+    try:
+        df = pd.read_csv(path, dtype={"participant": str, "exp1_participant": str, "clip_id": str})
+    except FileNotFoundError:
+        raise ToonfaceError("response file not found", path=path) from None
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise ToonfaceError(f"not a readable CSV ({exc})", path=path) from None
+    missing = [c for c in RESPONSE_COLUMNS if c not in df.columns]
+    if missing:
+        raise ToonfaceError(f"response table lacks columns {missing}", path=path)
+    return validate_responses(df, path)

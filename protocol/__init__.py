@@ -1,0 +1,1 @@
+"""toonface protocol stage."""

@@ -1,0 +1,1 @@
+"""toonface render stage."""

@@ -1,0 +1,8 @@
+"""`python -m render ...` runs the same CLI as `toonface ...`."""
+
+import sys
+
+from render.cli import main
+from stylize.errors import run_cli
+
+sys.exit(run_cli(main))

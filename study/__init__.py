@@ -1,0 +1,1 @@
+"""toonface study stage."""

@@ -1,0 +1,8 @@
+"""`python -m stylize ...` runs the same CLI as `toonface ...`."""
+
+import sys
+
+from stylize.cli import main
+from stylize.errors import run_cli
+
+sys.exit(run_cli(main))

@@ -1,0 +1,1 @@
+"""Slow, obviously-correct reference implementations the fast code is tested against."""
