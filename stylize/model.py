@@ -252,8 +252,9 @@ class Curve:
         u = solve_bezier_u(x, tt)
         return bezier_point(y, u)
 
-    def sample(self, fps: float, source_fps: float, start: float | None = None,
-               end: float | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def sample(
+        self, fps: float, source_fps: float, start: float | None = None, end: float | None = None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Dense samples at ``fps`` of a curve keyed at ``source_fps`` frames.
 
         Returns ``(frames_at_source_rate, values)``; both ends inclusive.
@@ -261,7 +262,7 @@ class Curve:
         s = self.start if start is None else start
         e = self.end if end is None else end
         step = source_fps / fps
-        n = int(math.floor((e - s) / step + 1e-9)) + 1
+        n = math.floor((e - s) / step + 1e-9) + 1
         frames = s + step * np.arange(n)
         return frames, self.evaluate(frames)
 

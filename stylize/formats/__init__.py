@@ -1,0 +1,81 @@
+"""Curve file formats, chosen by file extension.
+
+==================  ========  =====  ==========================================
+extension           read      write  module
+==================  ========  =====  ==========================================
+``.json``           yes       yes    :mod:`.canonical` (or :mod:`.lottie`, by content)
+``.csv``            yes       no     :mod:`.livelink` (Live Link Face / ARKit)
+==================  ========  =====  ==========================================
+
+:func:`read_take` and :func:`write_take` are the two calls other stages use;
+each format module also has its own ``read_*``/``write_*``.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from stylize.errors import ToonfaceError
+from stylize.model import Take
+
+__all__ = ["READ_EXTENSIONS", "WRITE_EXTENSIONS", "read_take", "write_take"]
+
+# extension -> (module, function); modules load on first use.
+_READERS: dict[str, tuple[str, str]] = {
+    ".csv": ("stylize.formats.livelink", "read_livelink"),
+}
+_WRITERS: dict[str, tuple[str, str]] = {
+    ".json": ("stylize.formats.canonical", "write_canonical"),
+}
+READ_EXTENSIONS: tuple[str, ...] = (".json", *_READERS)
+WRITE_EXTENSIONS: tuple[str, ...] = tuple(_WRITERS)
+
+
+def _function(spec: tuple[str, str]) -> Callable[..., Any]:
+    module, name = spec
+    return getattr(importlib.import_module(module), name)
+
+
+def _read_json(path: Path, **kw: Any) -> Take:
+    from stylize.formats import canonical
+
+    obj = canonical.load_json(path)
+    if canonical.is_canonical(obj):
+        return canonical.take_from_json(obj, path)
+    if isinstance(obj, dict) and "layers" in obj and "fr" in obj and "_lottie" in _READERS:
+        return _function(_READERS["_lottie"])(path, data=obj, **kw)
+    raise ToonfaceError(
+        'JSON is neither a toonface take ("format": "toonface-take") nor a Lottie animation', path=path
+    )
+
+
+def read_take(path: str | Path, **kw: Any) -> Take:
+    """Read any supported curve file into a :class:`Take` (format by extension).
+
+    Extra keyword arguments go to the format's reader (e.g. ``fps=`` for
+    Live Link CSV).  An unknown extension raises :class:`ToonfaceError`.
+    """
+    path = Path(path)
+    ext = path.suffix.lower()
+    if ext == ".json":
+        return _read_json(path, **kw)
+    if ext not in _READERS or ext.startswith("_"):
+        raise ToonfaceError(
+            f"unknown extension {ext or '(none)'!r}; can read {', '.join(READ_EXTENSIONS)}", path=path
+        )
+    return _function(_READERS[ext])(path, **kw)
+
+
+def write_take(take: Take, path: str | Path, **kw: Any) -> Path:
+    """Write ``take`` in the format its extension names, atomically."""
+    path = Path(path)
+    ext = path.suffix.lower()
+    if ext not in _WRITERS:
+        raise ToonfaceError(
+            f"cannot write extension {ext or '(none)'!r}; can write {', '.join(WRITE_EXTENSIONS)}",
+            path=path,
+        )
+    return _function(_WRITERS[ext])(take, path, **kw)

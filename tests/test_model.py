@@ -1,0 +1,107 @@
+"""The curve model: exact Bezier evaluation, handles, validation.
+
+``rich_curve`` (every tangent type the formats know, weighted tangents, a
+breakdown, step and linear segments) is shared by the format round-trip tests.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stylize.errors import ToonfaceError
+from stylize.model import NONWEIGHTED, Curve, Key, Take
+
+
+def rich_curve(name: str = "jawOpen") -> Curve:
+    """A curve with every tangent type, weighted tangents and all interpolations."""
+    return Curve(
+        name,
+        [
+            Key(0.0, 0.0, "bezier", 0.0, 0.0, NONWEIGHTED, NONWEIGHTED, "flat"),
+            Key(6.0, 0.8, "bezier", 0.05, 0.05, 0.25, 0.5, "aligned"),
+            Key(10.0, 0.3, "bezier", -0.2, 0.1, 0.6, 0.2, "free", breakdown=True),
+            Key(13.5, 0.45, "bezier", 0.0375, 0.0375, NONWEIGHTED, NONWEIGHTED, "auto_clamped"),
+            Key(18.0, 0.6, "linear", 0.0, -0.04, NONWEIGHTED, NONWEIGHTED, "vector"),
+            Key(21.0, 0.1, "constant", 0.0, 0.0, 0.7, 0.05, "step"),
+            Key(25.0, -0.25, "bezier", 0.0, 0.125, 0.1, 0.9, "linear"),
+            Key(31.0, 0.5, "bezier", 0.3, 0.0, 0.45, NONWEIGHTED, "free"),
+        ],
+    )
+
+
+def rich_take() -> Take:
+    other = Curve("headYaw", [k.shifted(dt=2.0, dv=-0.1) for k in rich_curve().keys])
+    return Take.from_curves([rich_curve(), other], fps=24.0, rig="test", meta={"emotion": "anger"})
+
+
+def naive_bezier(p0, p1, p2, p3, t, n=200001):
+    """Sample the Bezier densely in u and interpolate x -> y (obviously right, slow)."""
+    u = np.linspace(0.0, 1.0, n)
+    b = [(1 - u) ** 3, 3 * (1 - u) ** 2 * u, 3 * (1 - u) * u**2, u**3]
+    x = sum(w * p[0] for w, p in zip(b, (p0, p1, p2, p3), strict=True))
+    y = sum(w * p[1] for w, p in zip(b, (p0, p1, p2, p3), strict=True))
+    return np.interp(t, x, y)
+
+
+def test_bezier_matches_dense_sampling():
+    c = rich_curve()
+    left, right = c.handles()
+    for i in (0, 1, 2, 3, 6):  # the bezier segments (1 has overlong handles)
+        t0, t1 = c.keys[i].time, c.keys[i + 1].time
+        tt = np.linspace(t0, t1, 17)[1:-1]
+        p0 = (t0, c.keys[i].value)
+        p3 = (t1, c.keys[i + 1].value)
+        h1 = np.subtract(right[i], p0)
+        h2 = np.subtract(left[i + 1], p3)
+        reach = abs(h1[0]) + abs(h2[0])
+        fac = min(1.0, (t1 - t0) / reach)  # Blender's correction of overlong handles
+        ref = naive_bezier(p0, tuple(p0 + fac * h1), tuple(p3 + fac * h2), p3, tt)
+        np.testing.assert_allclose(c.evaluate(tt), ref, atol=1e-8)
+
+
+def test_keys_interpolate_through_key_values_and_hold_outside():
+    c = rich_curve()
+    np.testing.assert_allclose(c.evaluate(c.times), c.values, atol=1e-12)
+    assert c.evaluate(-5.0) == c.keys[0].value
+    assert c.evaluate(99.0) == c.keys[-1].value
+    # constant segment holds the left key's value; linear is a straight line
+    assert c.evaluate(23.9) == pytest.approx(0.1)
+    assert c.evaluate(19.5) == pytest.approx(0.6 + (0.1 - 0.6) * 0.5)
+
+
+def test_overlong_handles_are_shortened_keeping_time_monotonic():
+    c = Curve("x", [Key(0, 0, "bezier", 0, 1.0, 1 / 3, 0.9), Key(10, 1, "bezier", 1.0, 0, 0.8, 1 / 3)])
+    t = np.linspace(0, 10, 1001)
+    v = c.evaluate(t)
+    assert np.all(np.isfinite(v))
+    # handles scaled by 10/17 in time: control points (0,0),(5.29,5.29),(5.29,-3.7),(10,1)
+    fac = 10 / 17
+    ref = naive_bezier((0, 0), (9 * fac, 9 * fac), (10 - 8 * fac, 1 - 8 * fac), (10, 1), t[1:-1])
+    np.testing.assert_allclose(v[1:-1], ref, atol=1e-7)
+
+
+@pytest.mark.parametrize(
+    "keys, what",
+    [
+        ([Key(0, 0), Key(0, 1)], "does not come after"),
+        ([Key(1, 0), Key(0, 1)], "does not come after"),
+        ([Key(0, float("nan"))], "non-finite value"),
+        ([Key(float("inf"), 0)], "non-finite time"),
+        ([Key(0, 0, out_weight=-0.1)], "negative tangent weight"),
+        ([Key(0, 0, "cubic")], "unknown interpolation"),  # type: ignore[arg-type]
+    ],
+)
+def test_bad_keys_raise_naming_channel_and_key(keys, what):
+    with pytest.raises(ToonfaceError, match=what) as e:
+        Curve("browDownLeft", keys)
+    assert "browDownLeft" in str(e.value)
+
+
+def test_from_samples_is_dense_linear_and_sample_reproduces():
+    v = np.sin(np.linspace(0, 3, 40))
+    c = Curve.from_samples("x", v)
+    assert len(c) == 40 and all(k.interpolation == "linear" for k in c)
+    frames, s = c.sample(fps=60, source_fps=30)
+    assert frames.size == 79
+    np.testing.assert_allclose(s[::2], v, atol=1e-12)
