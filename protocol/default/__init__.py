@@ -1,0 +1,1 @@
+"""The embedded default protocol: its config TOML, data files and their credits (package data)."""
