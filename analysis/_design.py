@@ -169,7 +169,7 @@ def cell_means(
         two = nb[(nb > 1).any(axis=1)]
         if len(two):
             s = two.index[0]
-            f = [c for c in between if two.loc[s, c] > 1][0]
+            f = next(c for c in between if two.loc[s, c] > 1)
             vals = sorted(map(str, df.loc[df[subject] == s, f].unique()))
             raise ToonfaceError(f"participant {s!r} is in two {f!r} groups {vals}", path=source)
         btab = groups[between].first()

@@ -1,0 +1,95 @@
+"""Upper tail of the studentized range distribution, vectorized.
+
+``scipy.stats.studentized_range.sf`` is exact but takes tens of
+milliseconds per value; a post hoc table of 14 means has 91 pairs.  Here the
+double integral
+
+    P(Q > q) = int_0^inf f_S(s) [1 - W(q s)] ds,
+    1 - W(w) = k int phi(z) [Phi(z)^(k-1) - (Phi(z) - Phi(z - w))^(k-1)] dz,
+
+(S = sqrt(chi2_df / df); Hartley 1942, Copenhaver & Holland 1988) is done by
+Gauss-Legendre panels, in log s over the chi quantiles 1e-15..1-1e-15 and in
+z over [-8.5, 8.5], for all q at once.  The nodes are cached per (k, df) and
+critical values per (k, df, alpha).  Agreement with R's ``ptukey`` is tested
+to 1e-9 absolute.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy import optimize, special, stats
+
+_Z_PANELS, _S_PANELS, _NODES = 12, 10, 24
+
+
+@lru_cache(maxsize=8)
+def _gauss_panels(lo: float, hi: float, panels: int, nodes: int) -> tuple[np.ndarray, np.ndarray]:
+    x, w = np.polynomial.legendre.leggauss(nodes)
+    edges = np.linspace(lo, hi, panels + 1)
+    half = np.diff(edges) / 2
+    mid = edges[:-1] + half
+    return (mid[:, None] + half[:, None] * x).ravel(), (half[:, None] * w).ravel()
+
+
+@lru_cache(maxsize=256)
+def _s_nodes(df: float) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes s and weights f_S(s) ds of the scale of the studentized range."""
+    lo = 0.5 * np.log(stats.chi2.ppf(1e-15, df) / df)
+    hi = 0.5 * np.log(stats.chi2.isf(1e-15, df) / df)
+    t, wt = _gauss_panels(float(lo), float(hi), _S_PANELS, _NODES)
+    s = np.exp(t)
+    # log density of S = sqrt(chi2/df), times ds = s dt
+    logf = (
+        np.log(2.0) + (df / 2) * np.log(df / 2) - special.gammaln(df / 2) + (df - 1) * t - df * s**2 / 2 + t
+    )
+    return s, wt * np.exp(logf)
+
+
+def _range_sf(w: np.ndarray, k: int) -> np.ndarray:
+    """P(range of k standard normals > w), for an array of w."""
+    z, wz = _gauss_panels(-8.5, 8.5, _Z_PANELS, _NODES)
+    phi = stats.norm.pdf(z) * wz
+    big = special.ndtr(z)
+    inner = big - special.ndtr(z - w[..., None])
+    val = big ** (k - 1) - np.clip(inner, 0, None) ** (k - 1)
+    return np.clip(k * (val @ phi), 0.0, 1.0)
+
+
+def studentized_range_sf(q: ArrayLike, k: int, df: float) -> np.ndarray:
+    """P(Q_{k,df} > q), the p value of a Newman-Keuls or Tukey comparison.
+
+    Parameters
+    ----------
+    q : array_like
+        Studentized ranges (>= 0).
+    k : int
+        Number of means the range spans (the step), >= 2.
+    df : float
+        Degrees of freedom of the error term.
+
+    Returns
+    -------
+    ndarray
+        Upper-tail probabilities, same shape as ``q``.
+    """
+    q = np.asarray(q, dtype=float)
+    if df > 1e5:  # the chi scale is a point mass at 1
+        return _range_sf(q, k)
+    s, ws = _s_nodes(float(df))
+    flat = q.reshape(-1)
+    out = np.empty(flat.shape)
+    for i in range(0, flat.size, 64):  # bounded memory
+        chunk = flat[i : i + 64]
+        out[i : i + 64] = _range_sf(chunk[:, None] * s[None, :], k) @ ws
+    return np.clip(out, 0.0, 1.0).reshape(q.shape)
+
+
+@lru_cache(maxsize=1024)
+def studentized_range_isf(alpha: float, k: int, df: float) -> float:
+    """Critical value q such that P(Q_{k,df} > q) = alpha (cached)."""
+    return float(
+        optimize.brentq(lambda x: float(studentized_range_sf(np.array([x]), k, df)[0]) - alpha, 1e-6, 100.0)
+    )
