@@ -1,0 +1,219 @@
+"""`toonface study ...`: print the schedule, run a participant, simulate participants.
+
+    toonface study schedule --protocol P --clips M --participant P07 [--group 2] [--experiment refined]
+                            [--out conditions.csv]
+    toonface study run --protocol P --clips M --participant P07 --sex female --age 23 [--group 2]
+                       [--out responses/] [--resume] [--experiment refined --exp1-participant P07]
+                       [--windowed] [--simulate [--model ratings.toml]]
+    toonface study simulate --protocol P --clips M --participants 18 --female 7 [--model ratings.toml]
+                            --out responses/ [-j 2] [--experiment unrefined|refined] [--resume]
+
+Every input is checked (ids, sex, age, protocol, clips and their files,
+duplicate sessions) before psychopy is imported or a window opens.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from stylize.errors import ToonfaceError
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"window size must be WIDTHxHEIGHT, not {text!r}") from None
+    if w < 16 or h < 16:
+        raise argparse.ArgumentTypeError(f"window size {text} is too small")
+    return w, h
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # argparse errors are user errors too: one line, exit 2
+        raise ToonfaceError(f"{self.prog}: {message}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="toonface study", description="the rating experiment (real or simulated participants)"
+    )
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    def common(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--protocol", required=True, type=Path, help="protocol TOML ([study], [simulation])")
+        p.add_argument("--clips", required=True, type=Path, help="clip manifest (clips/manifest.json)")
+        p.add_argument("--experiment", choices=["unrefined", "refined"], default="unrefined")
+
+    p = sub.add_parser("schedule", help="write a participant's trial list as a PsychoPy conditions CSV")
+    common(p)
+    p.add_argument("--participant", required=True)
+    p.add_argument("--group", type=int, default=1)
+    p.add_argument("--out", type=Path, help="conditions CSV (default: print a summary only)")
+
+    p = sub.add_parser("run", help="run one session (a dialog asks for missing participant details)")
+    common(p)
+    p.add_argument("--participant")
+    p.add_argument("--sex", choices=["female", "male", "other"])
+    p.add_argument("--age", type=int)
+    p.add_argument("--group", type=int, help="default: the group on file (--resume) or the next in rotation")
+    p.add_argument("--exp1-participant", help="experiment-1 id of this person (refined experiment)")
+    p.add_argument("--session", type=int, help="psych-DS session number (default 1 unrefined, 2 refined)")
+    p.add_argument("--out", type=Path, default=Path("responses"), help="psych-DS dataset folder")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted session")
+    p.add_argument("--windowed", action="store_true", help="a window instead of fullscreen")
+    p.add_argument("--window-size", type=_size, help="window size WIDTHxHEIGHT (windowed)")
+    p.add_argument("--simulate", action="store_true", help="a simulated participant presses the keys")
+    p.add_argument(
+        "--model", type=Path, help="rating model TOML for --simulate (default: [simulation.model])"
+    )
+    p.add_argument("--frame-step", type=int, help="--simulate: show every n-th frame (default: the model's)")
+    p.add_argument("--progress", action="store_true", help="print 'saved n/N' after every answer")
+    p.add_argument("--quit-at", type=int, help=argparse.SUPPRESS)  # tests: ESC + Y at the n-th rating
+
+    p = sub.add_parser("simulate", help="simulated participants run the real experiment (under Xvfb)")
+    common(p)
+    p.add_argument("--participants", type=int, help="how many (default: [simulation])")
+    p.add_argument("--female", type=int, help="of them female (default: [simulation])")
+    p.add_argument("--from", dest="from_participants", help="refined: comma-separated experiment-1 ids")
+    p.add_argument(
+        "--model", type=Path, help="rating model TOML (default: the protocol's [simulation.model])"
+    )
+    p.add_argument("--out", type=Path, required=True, help="psych-DS dataset folder")
+    p.add_argument("-j", "--jobs", type=int, default=2, help="sessions run in parallel processes")
+    p.add_argument("--resume", action="store_true", help="resume interrupted sessions, skip complete ones")
+    p.add_argument("--prefix", default="S", help="participant id prefix (S01, S02, ...)")
+    p.add_argument("--window-size", type=_size, default=(320, 240), help="window size (default 320x240)")
+    return parser
+
+
+def _schedule(args: argparse.Namespace) -> int:
+    from data_schema.clips import load_clip_manifest
+    from study.config import load_study_config
+    from study.design import build_schedule, find_clips, write_conditions_csv
+
+    config = load_study_config(args.protocol).study
+    manifest, base = load_clip_manifest(args.clips)
+    clips = find_clips(config, manifest, base, args.experiment, args.clips)
+    schedule = build_schedule(config, clips, args.participant, args.group, args.experiment)
+    if args.out:
+        write_conditions_csv(schedule, args.out)
+    blocks = sorted({t.block for t in schedule.trials})
+    per_block = ", ".join(f"block {b}: {sum(t.block == b for t in schedule.trials)} trials" for b in blocks)
+    print(
+        f"{args.participant} group {args.group}: {len(schedule.trials)} trials, "
+        f"{schedule.n_answers} answers ({per_block})"
+    )
+    return 0
+
+
+def _ask_participant(args: argparse.Namespace) -> None:
+    """PsychoPy's dialog for the details not given on the command line."""
+    from psychopy import gui
+
+    info = {"participant": args.participant or "", "sex": ["female", "male", "other"], "age": args.age or ""}
+    dlg = gui.DlgFromDict(info, title="toonface study", sortKeys=False)
+    if not dlg.OK:
+        raise ToonfaceError("the participant dialog was cancelled")
+    args.participant = str(info["participant"]).strip()
+    args.sex = info["sex"]
+    try:
+        args.age = int(info["age"]) if str(info["age"]).strip() else None
+    except ValueError:
+        raise ToonfaceError(f"age {info['age']!r} is not a whole number") from None
+
+
+def _run(args: argparse.Namespace) -> int:
+    from study.session_setup import prepare_session
+
+    if args.participant is None or args.sex is None:
+        if args.simulate:
+            raise ToonfaceError("--simulate needs --participant and --sex")
+        _ask_participant(args)
+    model = None
+    if args.simulate:
+        from study.config import load_rating_model, load_study_config
+
+        model = (
+            load_rating_model(args.model) if args.model else load_study_config(args.protocol).simulation.model
+        )
+    prepared = prepare_session(
+        args.protocol,
+        args.clips,
+        args.out,
+        args.participant,
+        args.sex,
+        args.age,
+        group=args.group,
+        experiment=args.experiment,
+        exp1_participant=args.exp1_participant,
+        session=args.session,
+        resume=args.resume,
+    )
+    progress = None
+    if args.progress or args.simulate:
+
+        def progress(n: int, total: int) -> None:
+            print(f"saved {n}/{total}", flush=True)
+
+    try:
+        from study.experiment import ParticipantInfo, SimulatedParticipant, run_session
+    except BaseException:
+        prepared.store.close()
+        raise
+    info = ParticipantInfo(**prepared.fields)
+    config = prepared.protocol.study
+    responder = None
+    if model is not None:
+        from study.simulate import check_model_covers
+
+        check_model_covers(model, prepared.schedule)
+        responder = SimulatedParticipant(model, prepared.schedule.seed, info, quit_at=args.quit_at)
+    frame_step = args.frame_step or (model.frame_step if model is not None else 1)
+    result = run_session(
+        config,
+        prepared.schedule,
+        info,
+        prepared.store,
+        responder,
+        fullscreen=False if (args.windowed or args.simulate) else None,
+        window_size=args.window_size,
+        realtime=not args.simulate,
+        frame_step=frame_step,
+        progress=progress,
+    )
+    state = "complete" if result.completed else ("quit by participant" if result.quit else "incomplete")
+    print(
+        f"{info.participant}: {state}, {result.on_disk}/{result.planned} answers in {prepared.store.path}",
+        file=sys.stderr,
+    )
+    return 0
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from study.simulate import simulate_participants
+
+    listed = [s.strip() for s in args.from_participants.split(",")] if args.from_participants else None
+    paths = simulate_participants(
+        args.protocol,
+        args.clips,
+        args.out,
+        participants=args.participants,
+        female=args.female,
+        model=args.model,
+        jobs=args.jobs,
+        experiment=args.experiment,
+        resume=args.resume,
+        from_participants=listed,
+        prefix=args.prefix,
+        window_size=args.window_size,
+    )
+    print(f"{len(paths)} sessions in {args.out}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return {"schedule": _schedule, "run": _run, "simulate": _simulate}[args.command](args)

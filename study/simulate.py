@@ -1,0 +1,242 @@
+"""Simulated participants: many sessions of the real experiment, in parallel processes.
+
+Each simulated session is ``python -m study run --simulate ...``: the same
+window, player and response store as a real participant's, with the keys
+pressed by :class:`study.experiment.SimulatedParticipant` (ratings from the
+rating model, :mod:`study.ratings`).  Without a display the children run
+under ``xvfb-run``.
+
+Experiment 1: participants ``<prefix>01 ..``, ``female`` of them female
+(chosen by the seed), ages uniform in ``age_range``, groups alternating 1, 2
+(counterbalanced).  Experiment 2 (refined): ``participants`` people drawn
+(by the seed) from the complete experiment-1 sessions in ``out``, ``female``
+of them female, or the ones listed; they keep their id, sex, age and group,
+and their session is number 2.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+from data_schema.responses import read_responses
+from study.config import RatingModel, StudyProtocol, load_rating_model, load_study_config
+from study.design import Experiment, Schedule, check_participant_id, expected_answers, participant_rng
+from study.store import response_path
+from stylize.errors import ToonfaceError
+
+XVFB_ARGS = ["xvfb-run", "-a", "-s", "-screen 0 1024x768x24"]
+
+
+@dataclass(frozen=True)
+class SimulatedPerson:
+    participant: str
+    sex: str
+    age: int
+    group: int
+
+
+def check_model_covers(model: RatingModel, schedule: Schedule) -> None:
+    """Every (condition, emotion, question) the schedule asks has a mean in the model."""
+    for t in schedule.trials:
+        for q in t.questions:
+            model.mean(t.condition, t.emotion, q)
+
+
+def experiment1_people(
+    protocol: StudyProtocol, participants: int, female: int, prefix: str
+) -> list[SimulatedPerson]:
+    """Ids, sexes, ages and groups of simulated experiment-1 participants (from the study seed)."""
+    if not 0 <= female <= participants:
+        raise ToonfaceError(f"female = {female} must be between 0 and participants = {participants}")
+    check_participant_id(f"{prefix}01")
+    config, sim = protocol.study, protocol.simulation
+    rng = participant_rng(config.resolved_seed(), "unrefined", prefix, "demographics")
+    women = set(rng.sample(range(participants), female))
+    width = max(2, len(str(participants)))
+    groups = len(config.emotion_order)
+    return [
+        SimulatedPerson(
+            participant=f"{prefix}{i + 1:0{width}d}",
+            sex="female" if i in women else "male",
+            age=rng.randint(*sim.age_range),
+            group=1 + i % groups,
+        )
+        for i in range(participants)
+    ]
+
+
+def _complete_experiment1(protocol: StudyProtocol, out: Path) -> dict[str, SimulatedPerson]:
+    config = protocol.study
+    want = expected_answers(config, "unrefined")
+    people = {}
+    for path in sorted((out / "data").glob(f"study-{config.name}_subject-*_session-1_data.csv")):
+        df = read_responses(path)
+        if len(df) != want or set(df["experiment"]) != {"unrefined"}:
+            continue
+        row = df.iloc[0]
+        people[str(row.participant)] = SimulatedPerson(
+            str(row.participant), str(row.sex), int(row.age), int(row.group)
+        )
+    return people
+
+
+def experiment2_people(
+    protocol: StudyProtocol,
+    out: Path,
+    participants: int | None,
+    female: int | None,
+    listed: list[str] | None = None,
+) -> list[SimulatedPerson]:
+    """Experiment-2 participants drawn from the complete experiment-1 sessions in ``out``."""
+    pool = _complete_experiment1(protocol, out)
+    if not pool:
+        raise ToonfaceError(
+            "no complete experiment-1 session to draw refined participants from", path=out / "data"
+        )
+    if listed:
+        missing = [p for p in listed if p not in pool]
+        if missing:
+            raise ToonfaceError(
+                f"participant {missing[0]!r} has no complete experiment-1 session", path=out / "data"
+            )
+        return [pool[p] for p in listed]
+    sim = protocol.simulation
+    n = sim.refined_participants if participants is None else participants
+    f = sim.refined_female if female is None else female
+    women = sorted(p for p, s in pool.items() if s.sex == "female")
+    others = sorted(p for p, s in pool.items() if s.sex != "female")
+    if f > len(women) or n - f > len(others) or f > n:
+        raise ToonfaceError(
+            f"cannot draw {n} refined participants with {f} female from {len(women)} female and "
+            f"{len(others)} other complete experiment-1 sessions",
+            path=out / "data",
+        )
+    rng = participant_rng(protocol.study.resolved_seed(), "refined", "pool", "demographics")
+    chosen = sorted(rng.sample(women, f) + rng.sample(others, n - f))
+    return [pool[p] for p in chosen]
+
+
+def _child_command(
+    protocol: Path,
+    clips: Path,
+    out: Path,
+    person: SimulatedPerson,
+    experiment: Experiment,
+    model: Path | None,
+    resume: bool,
+    window_size: tuple[int, int],
+) -> list[str]:
+    cmd = [
+        sys.executable,
+        "-m",
+        "study",
+        "run",
+        "--simulate",
+        "--protocol",
+        str(protocol),
+        "--clips",
+        str(clips),
+    ]
+    cmd += ["--participant", person.participant, "--sex", person.sex, "--age", str(person.age)]
+    cmd += ["--group", str(person.group), "--experiment", experiment, "--out", str(out)]
+    cmd += ["--window-size", f"{window_size[0]}x{window_size[1]}"]
+    if experiment == "refined":
+        cmd += ["--exp1-participant", person.participant]
+    if model is not None:
+        cmd += ["--model", str(model)]
+    if resume:
+        cmd += ["--resume"]
+    if not os.environ.get("DISPLAY") and shutil.which("xvfb-run"):
+        cmd = XVFB_ARGS + cmd
+    return cmd
+
+
+def simulate_participants(
+    protocol: str | Path,
+    clips: str | Path,
+    out: str | Path,
+    *,
+    participants: int | None = None,
+    female: int | None = None,
+    model: str | Path | None = None,
+    jobs: int = 2,
+    experiment: Experiment = "unrefined",
+    resume: bool = False,
+    from_participants: list[str] | None = None,
+    prefix: str = "S",
+    window_size: tuple[int, int] = (320, 240),
+) -> list[Path]:
+    """Run simulated sessions of the real experiment; return their response CSVs.
+
+    Parameters
+    ----------
+    protocol, clips, out
+        Protocol TOML, clip manifest, psych-DS dataset folder (created).
+    participants, female
+        How many, and how many female (default: the ``[simulation]`` table).
+    model
+        Rating model TOML (default: the protocol's ``[simulation.model]``).
+    jobs
+        Sessions run in parallel processes.
+    experiment
+        ``"unrefined"`` (experiment 1) or ``"refined"`` (drawn from experiment 1 in ``out``).
+    resume
+        Resume interrupted sessions; complete ones are left as they are.  Without it an
+        existing session is an error (nothing is overwritten).
+    from_participants
+        Refined: the experiment-1 ids to run, instead of drawing them.
+    """
+    protocol, clips, out = Path(protocol), Path(clips), Path(out)
+    spec = load_study_config(protocol)
+    if model is not None:
+        load_rating_model(model)  # bad model: one error here, not one per child
+    if jobs < 1:
+        raise ToonfaceError(f"-j must be at least 1, not {jobs}")
+    out.mkdir(parents=True, exist_ok=True)
+    if experiment == "unrefined":
+        sim = spec.simulation
+        people = experiment1_people(
+            spec,
+            sim.participants if participants is None else participants,
+            sim.female if female is None else female,
+            prefix,
+        )
+    else:
+        people = experiment2_people(spec, out, participants, female, from_participants)
+    session = 1 if experiment == "unrefined" else 2
+    paths = [response_path(out, spec.study.name, p.participant, session) for p in people]
+    if not resume:
+        taken = [p for p in paths if p.exists()]
+        if taken:
+            raise ToonfaceError("session already exists (use --resume to continue)", path=taken[0])
+    want = expected_answers(spec.study, experiment)
+
+    def run(person: SimulatedPerson, path: Path) -> str | None:
+        if resume and path.exists() and _rows(path) >= want:
+            return None
+        cmd = _child_command(
+            protocol, clips, out, person, experiment, model and Path(model), resume, window_size
+        )
+        proc = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        if proc.returncode != 0:
+            lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+            err = [ln for ln in lines if "error" in ln.lower()] or lines
+            return f"participant {person.participant}: {err[-1] if err else f'exit {proc.returncode}'}"
+        return None
+
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        failures = [f for f in pool.map(run, people, paths) if f]
+    if failures:
+        raise ToonfaceError(f"{len(failures)} simulated session(s) failed; first: {failures[0]}")
+    return paths
+
+
+def _rows(path: Path) -> int:
+    with path.open("rb") as fh:
+        return max(0, sum(1 for line in fh if line.endswith(b"\n")) - 1)

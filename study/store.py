@@ -1,0 +1,253 @@
+"""The response store: a psych-DS dataset where every answer is on disk the moment it is given.
+
+Layout (psych-DS 1.0)::
+
+    <out>/dataset_description.json                        schema.org Dataset with variableMeasured
+    <out>/data/study-<name>_subject-<id>_session-<n>_data.csv   one row per answer
+    <out>/frames/study-<name>_subject-<id>_session-<n>_frames.csv  flip time of every clip frame
+
+Each answer is one CSV line written with a single ``os.write`` on an
+``O_APPEND`` descriptor and ``os.fsync``'ed before the next screen is shown,
+so a crash (even SIGKILL or power loss after the fsync) loses at most the
+answer being given.  A line cut short by a crash (no newline at the end) is
+removed when the session is resumed.
+
+Without ``resume`` an existing session file is refused, never overwritten.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import platform
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from data_schema.responses import RESPONSE_COLUMNS, validate_responses
+from stylize.atomic import atomic_write
+from stylize.errors import ToonfaceError
+
+VARIABLE_DESCRIPTIONS: dict[str, str] = {
+    "participant": "participant id (letters, digits, dashes)",
+    "sex": "participant sex: female, male or other",
+    "age": "participant age in years",
+    "group": "counterbalancing group: which emotion block comes first (1: anger first, 2: happiness first)",
+    "experiment": "unrefined (experiment 1) or refined (experiment 2)",
+    "exp1_participant": "experiment-1 id of this participant (joins experiment-2 rows to experiment 1)",
+    "block": "block number in viewing order (1-2 one emotion each, muted; 3 all clips with audio)",
+    "trial": "trial number within the session, 1-based",
+    "repetition": "repetition of this clip within its block, 1-based",
+    "clip_id": "clip id in the clip manifest",
+    "condition": "animation type: artist, mocap, distance, sax, hmm, distance-refined, hmm-refined",
+    "emotion": "emotion of the clip: anger or happiness",
+    "example": "example number of the clip within its condition and emotion",
+    "question": "expressive, appealing, cartoony or message",
+    "rating": "7-point Likert rating, 1 = not ... at all, 7 = extremely ...",
+    "rt": "seconds from the scale's onset to the key press",
+    "onset": "unix time (s) the rating scale appeared",
+    "response_time": "unix time (s) of the key press",
+    "dropped_frames": "frames of the clip that missed their screen refresh",
+    "software": "software versions (toonface, psychopy, python)",
+}
+
+FRAME_COLUMNS: tuple[str, ...] = ("trial", "clip_id", "clip_frame", "flip_time", "dropped")
+
+
+def session_file_stem(study: str, participant: str, session: int) -> str:
+    """psych-DS key-value stem ``study-<name>_subject-<id>_session-<n>``."""
+    return f"study-{study}_subject-{participant}_session-{session}"
+
+
+def response_path(dataset: str | Path, study: str, participant: str, session: int) -> Path:
+    """Where the response CSV of one session lives."""
+    return Path(dataset) / "data" / f"{session_file_stem(study, participant, session)}_data.csv"
+
+
+def write_dataset_description(dataset: Path, study: str) -> Path:
+    """Write ``dataset_description.json`` (psych-DS) unless one is there already."""
+    path = dataset / "dataset_description.json"
+    if path.exists():
+        return path
+    description = {
+        "@context": "https://schema.org/",
+        "@type": "Dataset",
+        "name": f"toonface rating study {study}",
+        "description": (
+            "7-point Likert ratings of facial animation clips (artist-keyed, motion capture and "
+            "stylized by distance, SAX and HMM matching), after Ruhland, Prasad & McDonnell, "
+            "IEEE CG&A 2017. One row per answer."
+        ),
+        "schemaVersion": "Psych-DS 1.0.0",
+        "variableMeasured": [
+            {"@type": "PropertyValue", "name": c, "description": VARIABLE_DESCRIPTIONS[c]}
+            for c in RESPONSE_COLUMNS
+        ],
+    }
+    with atomic_write(path, "w") as fh:
+        json.dump(description, fh, indent=2)
+        fh.write("\n")
+    return path
+
+
+def _fsync_dir(folder: Path) -> None:
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _csv_line(values: list) -> bytes:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow(values)
+    return buf.getvalue().encode("utf-8")
+
+
+def _drop_partial_line(path: Path) -> int:
+    """Cut a last line a crash left without its newline; return the bytes removed."""
+    size = path.stat().st_size
+    if size == 0:
+        return 0
+    with path.open("rb+") as fh:
+        fh.seek(max(0, size - 65536))
+        tail = fh.read()
+        if tail.endswith(b"\n"):
+            return 0
+        cut = tail.rfind(b"\n")
+        keep = size - len(tail) + cut + 1 if cut >= 0 else 0
+        fh.truncate(keep)
+        fh.flush()
+        os.fsync(fh.fileno())
+        return size - keep
+
+
+@dataclass
+class AppendOnlyCsv:
+    """A CSV file that grows one fsync'ed line at a time."""
+
+    path: Path
+    columns: tuple[str, ...]
+    fsync_each: bool = True
+
+    def open(self) -> None:
+        new = not self.path.exists() or self.path.stat().st_size == 0
+        self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+        if new:
+            os.write(self._fd, _csv_line(list(self.columns)))
+            os.fsync(self._fd)
+            _fsync_dir(self.path.parent)
+
+    def append(self, rows: list[list]) -> None:
+        data = b"".join(_csv_line(r) for r in rows)
+        os.write(self._fd, data)  # one write: a line is either all there or cut, never interleaved
+        if self.fsync_each:
+            os.fsync(self._fd)
+
+    def sync(self) -> None:
+        os.fsync(self._fd)
+
+    def close(self) -> None:
+        fd = getattr(self, "_fd", None)
+        if fd is not None:
+            os.fsync(fd)
+            os.close(fd)
+            self._fd = None
+
+
+class ResponseStore:
+    """One session's response CSV (and frame log) in a psych-DS dataset.
+
+    Parameters
+    ----------
+    dataset
+        The dataset folder (created if absent, its parent must exist).
+    study, participant, session
+        The psych-DS keys of the file name.
+    resume
+        Continue an existing session file (its rows are in :attr:`existing`);
+        without it an existing file is an error.
+    """
+
+    def __init__(
+        self, dataset: str | Path, study: str, participant: str, session: int, *, resume: bool
+    ) -> None:
+        self.dataset = Path(dataset)
+        if not self.dataset.parent.is_dir():
+            raise ToonfaceError("output folder's parent does not exist", path=self.dataset)
+        self.path = response_path(self.dataset, study, participant, session)
+        self.frames_path = (
+            self.dataset / "frames" / f"{session_file_stem(study, participant, session)}_frames.csv"
+        )
+        self.existing: pd.DataFrame = pd.DataFrame(columns=list(RESPONSE_COLUMNS))
+        self.cut_bytes = 0
+        if self.path.exists() and not resume:
+            raise ToonfaceError(
+                f"participant {participant!r} already has session {session} here; "
+                "use --resume to continue it or choose a new participant id",
+                path=self.path,
+            )
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.frames_path.parent.mkdir(parents=True, exist_ok=True)
+        write_dataset_description(self.dataset, study)
+        if self.path.exists():
+            self.cut_bytes = _drop_partial_line(self.path)
+            self.existing = self._read_existing()
+        self._answers = AppendOnlyCsv(self.path, RESPONSE_COLUMNS)
+        self._frames = AppendOnlyCsv(self.frames_path, FRAME_COLUMNS, fsync_each=False)
+        self._answers.open()
+        self._frames.open()
+
+    def _read_existing(self) -> pd.DataFrame:
+        if self.path.stat().st_size == 0:
+            return pd.DataFrame(columns=list(RESPONSE_COLUMNS))
+        try:
+            df = pd.read_csv(self.path, dtype={"participant": str, "exp1_participant": str, "clip_id": str})
+        except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+            raise ToonfaceError(f"cannot resume: not a readable CSV ({exc})", path=self.path) from None
+        if tuple(df.columns) != RESPONSE_COLUMNS:
+            raise ToonfaceError(f"cannot resume: columns are {list(df.columns)}", path=self.path)
+        if len(df):
+            df = validate_responses(df, self.path)
+        return df
+
+    def append_answer(self, row: dict) -> None:
+        """Append one answer (a dict with every response column) and fsync it."""
+        missing = [c for c in RESPONSE_COLUMNS if c not in row]
+        if missing:
+            raise ValueError(f"answer row lacks {missing}")
+        self._answers.append([[_fmt(row[c]) for c in RESPONSE_COLUMNS]])
+
+    def append_frames(self, trial: int, clip_id: str, flips: list[tuple[int, float, int]]) -> None:
+        """Log one clip's flips as (clip_frame, unix flip time, dropped before it) and fsync once."""
+        self._frames.append([[trial, clip_id, f, f"{t:.6f}", d] for f, t, d in flips])
+        self._frames.sync()
+
+    def close(self) -> None:
+        self._answers.close()
+        self._frames.close()
+
+
+def _fmt(value: object) -> object:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return repr(value)
+    return value
+
+
+def software_versions() -> str:
+    """``toonface=..;psychopy=..;python=..`` for the ``software`` column (no psychopy import)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    parts = []
+    for dist in ("toonface", "psychopy"):
+        try:
+            parts.append(f"{dist}={version(dist)}")
+        except PackageNotFoundError:
+            parts.append(f"{dist}=unknown")
+    parts.append(f"python={platform.python_version()}")
+    return ";".join(parts)
