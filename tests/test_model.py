@@ -14,7 +14,13 @@ from stylize.model import NONWEIGHTED, Curve, Key, Take
 
 
 def rich_curve(name: str = "jawOpen") -> Curve:
-    """A curve with every tangent type, weighted tangents and all interpolations."""
+    """A curve with every tangent type, weighted tangents and all interpolations.
+
+    Tangents that do not shape the curve (the sides of linear and constant
+    segments) hold what Maya and glTF would store there (the secant slope,
+    weight 1/3, out slope 0 before a step) so that every format's round trip
+    can be compared key for key.
+    """
     return Curve(
         name,
         [
@@ -22,8 +28,8 @@ def rich_curve(name: str = "jawOpen") -> Curve:
             Key(6.0, 0.8, "bezier", 0.05, 0.05, 0.25, 0.5, "aligned"),
             Key(10.0, 0.3, "bezier", -0.2, 0.1, 0.6, 0.2, "free", breakdown=True),
             Key(13.5, 0.45, "bezier", 0.0375, 0.0375, NONWEIGHTED, NONWEIGHTED, "auto_clamped"),
-            Key(18.0, 0.6, "linear", 0.0, -0.04, NONWEIGHTED, NONWEIGHTED, "vector"),
-            Key(21.0, 0.1, "constant", 0.0, 0.0, 0.7, 0.05, "step"),
+            Key(18.0, 0.6, "linear", 0.0, -0.5 / 3, NONWEIGHTED, NONWEIGHTED, "vector"),
+            Key(21.0, 0.1, "constant", -0.5 / 3, 0.0, NONWEIGHTED, NONWEIGHTED, "step"),
             Key(25.0, -0.25, "bezier", 0.0, 0.125, 0.1, 0.9, "linear"),
             Key(31.0, 0.5, "bezier", 0.3, 0.0, 0.45, NONWEIGHTED, "free"),
         ],

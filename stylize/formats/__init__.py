@@ -5,6 +5,7 @@ extension           read      write  module
 ==================  ========  =====  ==========================================
 ``.json``           yes       yes    :mod:`.canonical` (or :mod:`.lottie`, by content)
 ``.csv``            yes       no     :mod:`.livelink` (Live Link Face / ARKit)
+``.anim``           yes       yes    :mod:`.maya` (Maya animImportExport 1.1)
 ==================  ========  =====  ==========================================
 
 :func:`read_take` and :func:`write_take` are the two calls other stages use;
@@ -26,9 +27,11 @@ __all__ = ["READ_EXTENSIONS", "WRITE_EXTENSIONS", "read_take", "write_take"]
 # extension -> (module, function); modules load on first use.
 _READERS: dict[str, tuple[str, str]] = {
     ".csv": ("stylize.formats.livelink", "read_livelink"),
+    ".anim": ("stylize.formats.maya", "read_anim"),
 }
 _WRITERS: dict[str, tuple[str, str]] = {
     ".json": ("stylize.formats.canonical", "write_canonical"),
+    ".anim": ("stylize.formats.maya", "write_anim"),
 }
 READ_EXTENSIONS: tuple[str, ...] = (".json", *_READERS)
 WRITE_EXTENSIONS: tuple[str, ...] = tuple(_WRITERS)

@@ -1,0 +1,160 @@
+"""Maya .anim: round trip, Maya's angle/weight convention, computed tangents, bad input."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from stylize.errors import ToonfaceError
+from stylize.formats import read_take, write_take
+from tests.test_model import rich_take
+
+HEADER = "animVersion 1.1;\nmayaVersion 2024;\ntimeUnit {unit};\nlinearUnit cm;\nangularUnit deg;\n"
+
+
+def anim_file(tmp_path, keys, unit="film", output="unitless", weighted=0, attr="jawOpen", name="a.anim"):
+    text = HEADER.format(unit=unit) + (
+        f"anim {attr} {attr} face 0 0 0;\nanimData {{\n  input time;\n  output {output};\n"
+        f"  weighted {weighted};\n  preInfinity constant;\n  postInfinity constant;\n  keys {{\n"
+        + "".join(f"    {k};\n" for k in keys)
+        + "  }\n}\n"
+    )
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def assert_same_keys(a, b, tol=1e-9):
+    assert a.channels == b.channels and a.fps == b.fps
+    for name in a.channels:
+        assert len(a[name]) == len(b[name])
+        for i, (k, m) in enumerate(zip(a[name].keys, b[name].keys, strict=True)):
+            for f in ("time", "value", "in_slope", "out_slope", "in_weight", "out_weight"):
+                assert getattr(k, f) == pytest.approx(getattr(m, f), abs=tol), (name, i, f)
+            assert (k.interpolation, k.breakdown) == (m.interpolation, m.breakdown), (name, i)
+
+
+@pytest.mark.parametrize("fps", [24.0, 30.0, 60.0, 120.0])
+def test_round_trip_keeps_keys_and_tangents(tmp_path, fps):
+    take = rich_take()
+    take.fps = fps
+    back = read_take(write_take(take, tmp_path / "t.anim"))
+    assert_same_keys(take, back)
+    t = np.linspace(-2, 40, 500)
+    for name in take.channels:
+        np.testing.assert_allclose(back[name].evaluate(t), take[name].evaluate(t), atol=1e-9)
+
+
+def test_angle_is_in_seconds_and_internal_units(tmp_path):
+    # 45 degrees = 1 value unit per *second*: with both tangents at 45 degrees a
+    # 0 -> 1 ramp over 24 frames (1 s at film rate) is a straight line.
+    p = anim_file(tmp_path, ["0 0 fixed fixed 1 1 0 45 1 45 1", "24 1 fixed fixed 1 1 0 45 1 45 1"])
+    c = read_take(p)["jawOpen"]
+    assert c.keys[0].out_slope == pytest.approx(1 / 24)
+    np.testing.assert_allclose(c.evaluate(np.arange(25.0)), np.arange(25.0) / 24, atol=1e-12)
+    # at 30 fps the same file's tangent is 1/30 per frame
+    p = anim_file(
+        tmp_path, ["0 0 fixed fixed 1 1 0 45 1 45 1", "30 1 fixed fixed 1 1 0 45 1 45 1"], unit="ntsc"
+    )
+    tk = read_take(p)
+    assert tk.fps == 30 and tk["jawOpen"].keys[1].in_slope == pytest.approx(1 / 30)
+    # rotation curves: Maya's tangent y is in radians although the file's values are degrees
+    p = anim_file(
+        tmp_path, ["0 0 fixed fixed 1 1 0 45 1 45 1", "24 90 fixed fixed 1 1 0 0 1 0 1"], output="angular"
+    )
+    assert read_take(p)["jawOpen"].keys[0].out_slope == pytest.approx(math.degrees(1.0) / 24)
+
+
+def test_weight_is_tangent_length_in_seconds(tmp_path):
+    # weight w at angle a puts the control point w*cos(a)/3 seconds from the key
+    p = anim_file(
+        tmp_path,
+        ["0 0 fixed fixed 1 0 0 0 1 60 0.5", "12 1 fixed fixed 1 0 0 0 2 0 1"],
+        weighted=1,
+    )
+    k0, k1 = read_take(p)["jawOpen"].keys
+    assert k0.out_weight == pytest.approx(0.5 * math.cos(math.radians(60)) / 3 / 0.5)
+    assert k1.in_weight == pytest.approx(2 / 3 / 0.5)
+    assert k0.out_slope == pytest.approx(math.tan(math.radians(60)) / 24)
+    p = anim_file(
+        tmp_path, ["0 0 fixed fixed 1 0 0 0 1 60 0.5", "12 1 fixed fixed 1 0 0 0 2 0 1"], weighted=0
+    )
+    assert read_take(p)["jawOpen"].keys[0].out_weight == pytest.approx(1 / 3)
+
+
+def test_computed_tangent_types(tmp_path):
+    keys = [
+        "0 0 linear linear 1 1 0",
+        "10 1 linear spline 0 1 0",
+        "20 3 spline clamped 0 1 1",
+        "30 2 flat step 1 1 0",
+        "40 5 plateau plateau 1 1 0",
+    ]
+    c = read_take(anim_file(tmp_path, keys))["jawOpen"]
+    assert [k.interpolation for k in c] == ["linear", "bezier", "bezier", "constant", "bezier"]
+    assert c.keys[1].in_slope == pytest.approx(0.1) and c.keys[1].out_slope == pytest.approx(3 / 20)
+    assert (
+        c.keys[2].in_slope == pytest.approx((2 - 1) / 20) and c.keys[2].out_slope == 0.0
+    )  # clamped at a peak
+    assert c.keys[3].in_slope == 0.0 and c.keys[4].in_slope == 0.0  # flat; plateau at the end
+    assert c.keys[2].breakdown and c.keys[1].tangent_type == "linear/spline"
+    assert c.evaluate(35.0) == 2.0
+
+
+def test_static_attributes_and_multiple_nodes(tmp_path):
+    text = HEADER.format(unit="film") + (
+        "anim visibility visibility face 0 0 0;\n"
+        "anim translate.translateX translateX head 0 0 1;\nanimData {\n input time;\n output linear;\n"
+        " weighted 0;\n keys {\n  1 0 auto auto 1 1 0;\n  5 2 auto auto 1 1 0;\n }\n}\n"
+        "anim jawOpen jawOpen face 0 0 2;\nanimData {\n keys {\n  1 0 step step 1 1 0;\n }\n}\n"
+    )
+    p = tmp_path / "m.anim"
+    p.write_text(text)
+    tk = read_take(p)
+    assert tk.channels == ["head.translateX", "face.jawOpen"]
+    assert tk.meta["maya"]["channels"]["head.translateX"]["attr"] == "translate.translateX"
+    back = read_take(write_take(tk, tmp_path / "m2.anim"))
+    assert_same_keys(tk, back)
+
+
+@pytest.mark.parametrize(
+    "keys, what",
+    [
+        (
+            ["0 0 fixed fixed 1 1 0 0 1", "5 1 fixed fixed 1 1 0 0 1 0 1"],
+            "line 14: channel 'jawOpen' key 0: 2 angle",
+        ),
+        (["0 0 fixed fixed 1 1 0 0 1 0 1", "0 1 fixed fixed 1 1 0 0 1 0 1"], "key 1 at time 0 does not come"),
+        (["0 nan fixed fixed 1 1 0 0 1 0 1"], "line 14: channel 'jawOpen' key 0: value 'nan' is not finite"),
+        (["0 0 bumpy fixed 1 1 0 0 1"], "unknown tangent type 'bumpy'"),
+        (["0 0 fixed fixed 2 1 0 0 1 0 1"], "tanLock must be 0 or 1"),
+        (["0 x fixed fixed 1 1 0 0 1 0 1"], "key 0: value 'x' is not a number"),
+        (["0 0 fixed fixed 1 1 0 90 1 0 1"], "vertical tangent"),
+        (["0 0 fixed"], "a key needs at least 7 fields"),
+    ],
+)
+def test_bad_keys_name_line_and_channel(tmp_path, keys, what):
+    p = anim_file(tmp_path, keys, name="bad.anim")
+    with pytest.raises(ToonfaceError, match=r"bad\.anim") as e:
+        read_take(p)
+    assert what in str(e.value)
+
+
+def test_truncated_and_foreign_files(tmp_path):
+    good = anim_file(tmp_path, ["0 0 fixed fixed 1 1 0 0 1 0 1", "5 1 fixed fixed 1 1 0 0 1 0 1"]).read_text()
+    p = tmp_path / "cut.anim"
+    for cut in (len(good) - 3, len(good) // 2, 150):
+        p.write_text(good[:cut])
+        with pytest.raises(ToonfaceError, match=r"cut\.anim"):
+            read_take(p)
+    p.write_text("hello world;\n")
+    with pytest.raises(ToonfaceError, match="unexpected 'hello'"):
+        read_take(p)
+    p.write_text("timeUnit film;\n")
+    with pytest.raises(ToonfaceError, match="no animVersion"):
+        read_take(p)
+    p.write_text(good.replace("film", "bogus"))
+    with pytest.raises(ToonfaceError, match="unknown timeUnit 'bogus'"):
+        read_take(p)
