@@ -111,3 +111,48 @@ def make_clip_set(
     out = folder / "manifest.json"
     out.write_text(manifest.model_dump_json(by_alias=True, indent=2), encoding="utf-8")
     return out
+
+
+SHORT_PROTOCOL = """\
+seed = {seed}
+
+[study]
+conditions = ["artist", "hmm"]
+examples = 1
+repetitions = {repetitions}
+practice_trial = {practice}
+fullscreen = false
+fixation_duration = 0.0
+
+[[study.refined_clips]]
+condition = "hmm-refined"
+emotion = "anger"
+example = 1
+
+[[study.refined_clips]]
+condition = "hmm-refined"
+emotion = "happiness"
+example = 1
+
+[study.player]
+window_size = [160, 120]
+
+[simulation]
+participants = 2
+female = 1
+refined_participants = 1
+refined_female = 0
+
+[simulation.model]
+frame_step = 2
+"""
+
+
+def write_short_protocol(
+    path: str | Path, seed: int = 7, repetitions: int = 1, practice: bool = True
+) -> Path:
+    """A shortened protocol for tests: 2 conditions x 2 emotions x 1 example, tiny window."""
+    path = Path(path)
+    text = SHORT_PROTOCOL.format(seed=seed, repetitions=repetitions, practice=str(practice).lower())
+    path.write_text(text, encoding="utf-8")
+    return path

@@ -1,0 +1,245 @@
+"""The trial schedule and the study config, without a window (plain Python)."""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import statistics
+from collections import Counter
+from pathlib import Path
+
+import pytest
+
+from data_schema.clips import ClipEntry, ClipManifest
+from study.config import (
+    RatingModel,
+    StudyConfig,
+    load_rating_model,
+    load_study_config,
+    study_protocol_from_dict,
+)
+from study.design import build_schedule, expected_answers, find_clips, write_conditions_csv
+from study.ratings import simulated_rating
+from stylize.errors import ToonfaceError
+
+CONDITIONS = ["artist", "mocap", "distance", "sax", "hmm"]
+REFINED = ["distance-refined", "hmm-refined"]
+
+
+@pytest.fixture(scope="module")
+def paper_clips(tmp_path_factory) -> tuple[ClipManifest, Path]:
+    """The paper's 20 clips + refined ones; files are empty (the schedule only needs them to exist)."""
+    folder = tmp_path_factory.mktemp("clips")
+    entries = []
+    for emotion in ("anger", "happiness"):
+        for condition in CONDITIONS + REFINED:
+            for example in (1, 2):
+                cid = f"{emotion}-{condition}-{example}"
+                (folder / f"{cid}.mp4").write_bytes(b"")
+                entries.append(
+                    ClipEntry(
+                        clip_id=cid,
+                        condition=condition,
+                        emotion=emotion,
+                        example=example,
+                        path=f"{cid}.mp4",
+                        frames=120,
+                        fps=30.0,
+                        duration=4.0,
+                        sha256="0" * 64,
+                    )
+                )
+    return ClipManifest(clips=entries), folder
+
+
+def schedule_for(config, paper_clips, participant="P01", group=1, experiment="unrefined"):
+    manifest, base = paper_clips
+    clips = find_clips(config, manifest, base, experiment)
+    return build_schedule(config, clips, participant, group, experiment)
+
+
+def test_paper_schedule_has_240_answers(paper_clips):
+    config = StudyConfig()
+    # the paper: 5 types x 2 examples per emotion block, 3 repetitions, 3 questions;
+    # block 3: 20 clips x 3, 1 question
+    per_emotion = len(config.conditions) * config.examples
+    muted_q = [q.id for q in config.questions if 1 in q.blocks]
+    final_q = [q.id for q in config.questions if 3 in q.blocks]
+    derived = len(config.emotions) * per_emotion * config.repetitions * len(muted_q)
+    derived += len(config.emotions) * per_emotion * config.repetitions * len(final_q)
+    assert derived == 2 * 30 * 3 + 60 * 1 == 240
+    schedule = schedule_for(config, paper_clips)
+    assert schedule.n_answers == expected_answers(config) == derived
+    assert len(schedule.answers) == len(set(schedule.answers)) == 240
+    assert [t.trial for t in schedule.trials] == list(range(1, 121))
+    assert Counter(t.block for t in schedule.trials) == {1: 30, 2: 30, 3: 60}
+    assert muted_q == ["expressive", "appealing", "cartoony"] and final_q == ["message"]
+
+
+@pytest.mark.parametrize(("group", "first"), [(1, "anger"), (2, "happiness")])
+def test_block_order_per_group(paper_clips, group, first):
+    config = StudyConfig()
+    schedule = schedule_for(config, paper_clips, group=group)
+    second = "happiness" if first == "anger" else "anger"
+    for block, emotion in ((1, first), (2, second)):
+        trials = [t for t in schedule.trials if t.block == block]
+        assert {t.emotion for t in trials} == {emotion}
+        assert not any(t.audio for t in trials)
+        assert all(t.questions == ("expressive", "appealing", "cartoony") for t in trials)
+        # each clip of the emotion, 3 times
+        assert Counter((t.condition, t.example) for t in trials) == {
+            (c, x): 3 for c in CONDITIONS for x in (1, 2)
+        }
+    final = [t for t in schedule.trials if t.block == 3]
+    assert all(t.audio and t.questions == ("message",) for t in final)
+    assert Counter(t.clip_id for t in final) == {
+        f"{e}-{c}-{x}": 3 for e in ("anger", "happiness") for c in CONDITIONS for x in (1, 2)
+    }
+    # blocks come in order
+    assert [t.block for t in schedule.trials] == sorted(t.block for t in schedule.trials)
+
+
+def test_repetitions_are_permutations_without_back_to_back(paper_clips):
+    schedule = schedule_for(StudyConfig(), paper_clips, participant="P02")
+    for block in (1, 2, 3):
+        trials = [t for t in schedule.trials if t.block == block]
+        n = len(trials) // 3
+        for rep in (1, 2, 3):
+            chunk = trials[(rep - 1) * n : rep * n]
+            assert {t.repetition for t in chunk} == {rep}
+            assert len({t.clip_id for t in chunk}) == n
+        ids = [t.clip_id for t in trials]
+        assert all(a != b for a, b in itertools.pairwise(ids))
+
+
+def test_randomized_per_participant_and_reproducible(paper_clips):
+    config = StudyConfig(seed=11)
+    order = [t.clip_id for t in schedule_for(config, paper_clips, "P01").trials]
+    again = [t.clip_id for t in schedule_for(config, paper_clips, "P01").trials]
+    other = [t.clip_id for t in schedule_for(config, paper_clips, "P02").trials]
+    reseeded = [t.clip_id for t in schedule_for(StudyConfig(seed=12), paper_clips, "P01").trials]
+    assert order == again
+    assert order != other
+    assert order != reseeded
+    # the order really is shuffled: block 3 is not in manifest order
+    final = [t.clip_id for t in schedule_for(config, paper_clips, "P01").trials if t.block == 3][:20]
+    assert final != sorted(final)
+
+
+def test_refined_experiment_shows_the_papers_five_clips(paper_clips):
+    config = StudyConfig()
+    schedule = schedule_for(config, paper_clips, experiment="refined")
+    shown = {(t.condition, t.emotion, t.example) for t in schedule.trials}
+    assert shown == {
+        ("distance-refined", "anger", 1),
+        ("hmm-refined", "anger", 1),
+        ("hmm-refined", "anger", 2),
+        ("distance-refined", "happiness", 1),
+        ("hmm-refined", "happiness", 1),
+    }
+    assert schedule.n_answers == expected_answers(config, "refined") == (3 + 2) * 3 * 3 + 5 * 3 * 1
+
+
+def test_conditions_csv_reads_back_in_psychopy(paper_clips, tmp_path):
+    schedule = schedule_for(StudyConfig(), paper_clips)
+    path = write_conditions_csv(schedule, tmp_path / "conditions.csv")
+    with path.open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["clip_id"] for r in rows] == [t.clip_id for t in schedule.trials]
+    from psychopy.data import importConditions
+
+    conds = importConditions(str(path))
+    assert len(conds) == len(schedule.trials)
+    assert conds[0]["questions"] == ";".join(schedule.trials[0].questions)
+    assert int(conds[-1]["block"]) == 3
+
+
+def test_missing_clip_and_file_are_errors(paper_clips, tmp_path):
+    manifest, base = paper_clips
+    config = StudyConfig()
+    without = ClipManifest(clips=[c for c in manifest.clips if c.clip_id != "happiness-sax-2"])
+    with pytest.raises(ToonfaceError, match="'sax', emotion 'happiness', example 2"):
+        find_clips(config, without, base)
+    with pytest.raises(ToonfaceError, match="does not exist"):
+        find_clips(config, manifest, tmp_path)  # right manifest, wrong folder
+
+
+@pytest.mark.parametrize("bad", ["../P01", "P/01", "", "P 01", "-P01", "P01\n"])
+def test_participant_ids_cannot_smuggle_paths(paper_clips, bad):
+    with pytest.raises(ToonfaceError, match="participant id"):
+        schedule_for(StudyConfig(), paper_clips, participant=bad)
+
+
+@pytest.mark.parametrize(
+    ("raw", "message"),
+    [
+        ({"study": {"repetitons": 3}}, "repetitons"),
+        ({"study": {"repetitions": 0}}, "repetitions"),
+        ({"study": {"emotions": ["anger", "fear"]}}, "emotions"),
+        ({"study": {"audio_blocks": [4]}}, "audio_blocks"),
+        ({"study": {"emotion_order": [["anger", "anger"]]}}, "emotion_order"),
+        (
+            {
+                "study": {
+                    "questions": [{"id": "message", "text": "t", "low": "l", "high": "h", "blocks": [3]}]
+                }
+            },
+            "block 1",
+        ),
+        ({"simulation": {"participants": 5, "female": 6}}, "female"),
+        ({"simulation": {"model": {"means": {"artist": {"anger": {"appealing": 9.0}}}}}}, "1..7"),
+        ({"simulation": {"model": {"noise": 1}}}, "noise"),
+        ({"seed": "x"}, "seed"),
+    ],
+)
+def test_bad_config_is_a_project_error(raw, message):
+    with pytest.raises(ToonfaceError, match=message):
+        study_protocol_from_dict(raw, "protocol.toml")
+
+
+def test_load_from_toml_keeps_other_tables_out(tmp_path):
+    path = tmp_path / "protocol.toml"
+    path.write_text("seed = 5\n[render]\nwhatever = 1\n[study]\nrepetitions = 2\n", encoding="utf-8")
+    spec = load_study_config(path)
+    assert spec.study.seed == 5 and spec.study.repetitions == 2
+    assert spec.simulation.participants == 18 and spec.simulation.female == 7
+    assert spec.simulation.refined_participants == 14 and spec.simulation.refined_female == 6
+    (tmp_path / "broken.toml").write_text("[study\n", encoding="utf-8")
+    with pytest.raises(ToonfaceError, match=r"broken\.toml"):
+        load_study_config(tmp_path / "broken.toml")
+    model = tmp_path / "ratings.toml"
+    model.write_text("noise_sd = 0.0\nparticipant_sd = 0.0\n", encoding="utf-8")
+    assert load_rating_model(model).noise_sd == 0.0
+
+
+def test_paper_appeal_means_and_rankings_are_the_defaults():
+    m = RatingModel()
+    appeal = {c: m.mean(c, "anger", "appealing") for c in CONDITIONS}
+    assert appeal == {"artist": 5.25, "mocap": 4.49, "distance": 4.2, "sax": 3.55, "hmm": 3.67}
+    for c in CONDITIONS:
+        assert m.mean(c, "happiness", "appealing") == appeal[c]
+        assert m.mean("artist", "happiness", "cartoony") > m.mean(c, "happiness", "cartoony") or c == "artist"
+    assert m.mean("hmm", "anger", "expressive") > m.mean("distance", "anger", "expressive")
+    for c in ("distance", "sax", "hmm"):
+        assert m.mean("mocap", "happiness", "message") > m.mean(c, "happiness", "message")
+
+
+def test_simulated_ratings_recover_the_model_means():
+    model = RatingModel()
+    people = [f"S{i:03d}" for i in range(300)]
+    means = {}
+    for cond in CONDITIONS:
+        ratings = [
+            simulated_rating(model, 3, p, "unrefined", t, cond, "anger", "appealing")
+            for p in people
+            for t in (1, 2)
+        ]
+        assert set(ratings) <= set(range(1, 8))
+        means[cond] = statistics.fmean(ratings)
+    for cond in CONDITIONS:
+        # rounding and clipping shrink towards 4 a little; 600 answers: se ~ 0.06
+        assert abs(means[cond] - model.mean(cond, "anger", "appealing")) < 0.3
+    assert sorted(means, key=means.get, reverse=True)[:3] == ["artist", "mocap", "distance"]
+    # a person's answers are reproducible and their intercept is shared across experiments
+    a = simulated_rating(model, 3, "S001", "unrefined", 5, "hmm", "anger", "cartoony")
+    assert a == simulated_rating(model, 3, "S001", "unrefined", 5, "hmm", "anger", "cartoony")
