@@ -98,6 +98,10 @@ class MethodsConfig(BaseModel):
 
     model_config = _STRICT
 
+    same_emotion: bool = Field(
+        default=True,
+        description="match each mocap take only against database examples of its own emotion",
+    )
     distance: dict[str, Any] = Field(default_factory=dict, description="distance-measure matcher parameters")
     sax: dict[str, Any] = Field(default_factory=dict, description="SAX matcher parameters")
     hmm: dict[str, Any] = Field(default_factory=dict, description="HMM-Viterbi matcher parameters")

@@ -41,6 +41,7 @@ class RunContext:
     base: Path  # folder that relative file names in the config are relative to
     out: Path
     executor: Any = None  # a concurrent.futures-style executor, or None for in-process
+    executor_spec: str = "local"  # what --executor said (for stages that start a child CLI)
     jobs: int = 1
     quick: bool = False
     progress: bool = True
@@ -68,6 +69,7 @@ class Stage:
     run: Callable[[RunContext, Path], None]
     inputs: Callable[[RunContext], Mapping[str, Any]]
     packages: tuple[str, ...] = ()
+    resumable: bool = False  # an interrupted run's partial folder is kept (same inputs) and continued
 
 
 def read_stage_manifest(folder: Path) -> dict[str, Any] | None:
@@ -161,23 +163,29 @@ def run_stages(ctx: RunContext, stages: Sequence[Stage], from_stage: str | None 
             status[stage.name] = "skipped"
             continue
         work = ctx.out / f".{stage.name}.partial"
-        if work.exists():
+        digest = value_sha256(inputs)
+        stamp = work / ".inputs.sha256"
+        keep = stage.resumable and i < forced and stamp.is_file() and stamp.read_text().strip() == digest
+        if work.exists() and not keep:
             shutil.rmtree(work)
-        work.mkdir(parents=True)
-        ctx.log(f"protocol: {stage.name}: running")
+        work.mkdir(parents=True, exist_ok=True)
+        stamp.write_text(digest + "\n")
+        ctx.log(f"protocol: {stage.name}: {'resuming' if keep else 'running'}")
         t0 = time.time()
         try:
             stage.run(ctx, work)
         except BaseException:
-            with contextlib.suppress(OSError):
-                shutil.rmtree(work)
+            if not stage.resumable:
+                with contextlib.suppress(OSError):
+                    shutil.rmtree(work)
             raise
+        stamp.unlink()
         seconds = time.time() - t0
         manifest = {
             "schema": STAGE_SCHEMA,
             "stage": stage.name,
             "protocol": ctx.config.name,
-            "inputs_sha256": value_sha256(inputs),
+            "inputs_sha256": digest,
             "inputs": inputs,
             "outputs": outputs_manifest(work, ignore=[MANIFEST]),
             "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(t0)),

@@ -1,0 +1,93 @@
+"""``toonface protocol init|run``: the paper's protocol end to end.
+
+::
+
+    toonface protocol init DIR [--force]
+    toonface protocol run [--config FILE] [--out DIR] [--quick] [--from STAGE]
+                          [--executor local|dask://HOST:PORT] [-j N] [--no-progress]
+
+``run`` joins the stages stylize -> render -> study -> analysis -> report
+through their files under ``DIR/<stage>/``; a stage whose inputs (content
+hashes of files, its config tables, its code) are unchanged is skipped,
+``--from STAGE`` re-runs from that stage on, and an interrupted run resumes
+at the first unfinished stage.  Every problem with the config or its files
+is reported before any work starts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from protocol.config import apply_quick, init_config, load_config
+from protocol.executor import open_executor, parse_executor
+from protocol.pipeline import STAGE_NAMES, preflight, stages
+from protocol.runner import RunContext, claim_out_dir, run_stages
+from stylize.errors import ToonfaceError
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # argparse's exit status 2, our one-line format
+        raise ToonfaceError(f"protocol: {message}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="toonface protocol", description="Run the paper's protocol end to end.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    pi = sub.add_parser("init", help="write the documented default config (and its data) to DIR")
+    pi.add_argument("dir", type=Path)
+    pi.add_argument("--force", action="store_true", help="overwrite existing files")
+    pr = sub.add_parser("run", help="run every stage (skipping unchanged ones)")
+    pr.add_argument("--config", type=Path, default=None, help="protocol TOML (default: the embedded one)")
+    pr.add_argument("--out", type=Path, default=None, help="run folder (default: out/<protocol name>)")
+    pr.add_argument("--quick", action="store_true", help="smoke run: short small clips, few participants")
+    pr.add_argument("--from", dest="from_stage", choices=STAGE_NAMES, default=None, help="re-run from here")
+    pr.add_argument("--executor", default="local", help="local | dask://HOST:PORT (stylize and render)")
+    pr.add_argument("-j", "--jobs", type=int, default=1, help="parallel jobs (local executor)")
+    pr.add_argument("--no-progress", action="store_true", help="no progress bars")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
+    if args.command == "init":
+        for path in init_config(args.dir, force=args.force):
+            print(path)
+        toml = args.dir / "protocol.toml"
+        print(f"edit {toml}, then: toonface protocol run --config {toml}")
+        return 0
+    return run(args)
+
+
+def run(args: argparse.Namespace) -> int:
+    t0 = time.time()
+    config, config_file, base = load_config(args.config)
+    if args.quick:
+        config = apply_quick(config)
+    parse_executor(args.executor)
+    if args.jobs < 1:
+        raise ToonfaceError(f"-j {args.jobs}: the number of jobs must be at least 1")
+    out = args.out if args.out is not None else Path("out") / config.name
+    ctx = RunContext(
+        config=config,
+        config_path=config_file,
+        base=base,
+        out=out.resolve(),
+        jobs=args.jobs,
+        quick=args.quick,
+        progress=not args.no_progress,
+        executor_spec=args.executor,
+    )
+    preflight(ctx)
+    claim_out_dir(ctx.out, config.name)
+    with open_executor(args.executor, args.jobs) as executor:
+        ctx.executor = executor
+        status = run_stages(ctx, stages(), from_stage=args.from_stage)
+    ran = [k for k, v in status.items() if v == "ran"]
+    print(
+        f"protocol: {config.name}: {len(ran)} stage(s) ran, {len(status) - len(ran)} skipped, "
+        f"{time.time() - t0:.1f} s; report: {ctx.out / 'report' / 'index.html'}"
+    )
+    return 0

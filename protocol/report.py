@@ -1,0 +1,232 @@
+"""Stage 5, report: ``OUT/report/index.html`` and ``report.md`` a researcher can send on.
+
+The HTML is one self-contained file (images inlined as data URIs; clips are
+links to ``../render/clips/``); the Markdown has its images copied into
+``report/assets/``.  Sections: what was simulated; config and software
+versions; the stimuli (contact sheet, clip links); Figure 2 (mocap against
+each method, keys marked); Figure 3 (keyframes per method, reduction);
+Tables 1 and 2; Figures 4-5 (rating bar charts); sphericity and which
+effects a Greenhouse-Geisser correction changes; who was dropped and why;
+the run's stages and times.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import shutil
+import subprocess
+import time
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from protocol.config import config_toml
+from protocol.report_analysis import analysis_sections
+from protocol.report_html import Section, render_html, render_markdown
+from protocol.runner import STAGE_SCHEMA, RunContext, read_stage_manifest, stage_output_hash
+from stylize.atomic import atomic_write
+
+PACKAGES: tuple[str, ...] = (
+    "toonface", "numpy", "scipy", "pandas", "statsmodels", "pingouin", "pandera", "pydantic",
+    "matplotlib", "bpy", "psychopy", "dask", "distributed",
+)  # fmt: skip
+PREVIOUS: tuple[str, ...] = ("stylize", "render", "study", "analysis")
+
+
+def report_inputs(ctx: RunContext) -> dict[str, Any]:
+    return {
+        "stages": {s: stage_output_hash(ctx, s) for s in PREVIOUS},
+        "config": ctx.config.model_dump(mode="json"),
+        "quick": ctx.quick,
+    }
+
+
+def software_versions() -> list[tuple[str, str]]:
+    """Versions of Python, the packages the stages use, and the external tools."""
+    rows = [("python", platform.python_version()), ("platform", platform.platform())]
+    for name in PACKAGES:
+        try:
+            rows.append((name, metadata.version(name)))
+        except metadata.PackageNotFoundError:
+            rows.append((name, "not installed"))
+    for tool, args in (("ffmpeg", ["-version"]), ("espeak-ng", ["--version"]), ("Rscript", ["--version"])):
+        exe = shutil.which(tool)
+        if exe is None:
+            rows.append((tool, "not installed"))
+            continue
+        try:
+            p = subprocess.run([exe, *args], capture_output=True, text=True, timeout=20, check=False)
+            first = (p.stdout or p.stderr).strip().splitlines()
+            rows.append((tool, first[0] if first else "?"))
+        except (OSError, subprocess.TimeoutExpired):
+            rows.append((tool, "?"))
+    return rows
+
+
+def _load(path: Path) -> Any:
+    return json.loads(path.read_text(encoding="utf-8"))
+
+
+def _simulated(ctx: RunContext, polish: dict[str, Any], audio: list[dict[str, Any]]) -> Section:
+    c = ctx.config
+    s = Section("What was simulated", "simulated")
+    sim = c.simulation
+    s.note(
+        f"No person took part in this run. The ratings come from {sim.participants} simulated participants "
+        f"({sim.female} female, {sim.participants - sim.female} male) in experiment 1 and "
+        f"{sim.refined_participants} of them ({sim.refined_female} female, "
+        f"{sim.refined_participants - sim.refined_female} male) in experiment 2, each running the real "
+        "PsychoPy experiment (window, clip playback, trial order, response files) with emulated key presses. "
+        "Their ratings follow the rating model of the [simulation] table (a mean per condition, emotion "
+        "and question chosen to follow the paper's reported means and rankings, a random participant "
+        f"intercept sd {sim.model.participant_sd} and answer noise sd {sim.model.noise_sd}). "
+        "The tables below therefore test the harness, not the method: they show whether the pipeline "
+        "recovers the effects built into the model."
+    )
+    refined = ", ".join(f"{r['clip_id']} (from {r['from']})" for r in polish.get("refined", []))
+    s.note(
+        "The refined clips of experiment 2 were not polished by an animator (the paper: a professional "
+        "animator, about 30 minutes per clip). They are stand-ins made by toonface's deterministic polish "
+        f"step (protocol/polish.py: merge crowded keys, simplify, push poses x{c.polish.exaggeration}, flat "
+        f"extremes, clamp), applied to the {c.polish.choose.replace('_', ' ')} results: {refined}."
+    )
+    takes = ", ".join(f"{t.emotion} {t.example}: {t.file or t.generate + ' generator'}" for t in c.mocap)
+    s.p(
+        "Mocap takes: " + takes + ". Generated takes come from stylize.examples (a documented, seeded "
+        "stand-in for recorded mocap and a studio's hand-keyed library), not from people."
+    )
+    silent = [a["emotion"] for a in audio if a["source"] == "silence"]
+    spoken = [f"{a['emotion']}: {a['note']}" for a in audio if a["source"] != "silence"]
+    s.p(
+        "Audio of the block with sound: "
+        + ("; ".join(spoken) if spoken else "none")
+        + (f". Silence for {', '.join(silent)} ({audio[0]['note']})." if silent else ".")
+        + " The paper's sentences came from validated lists of affective sentences; ours do not."
+    )
+    if ctx.quick:
+        s.note(
+            "This is a --quick smoke run: every condition, block, repetition and question is kept; clips are "
+            f"{c.render.seconds} s at {c.render.width}x{c.render.height} and there are few participants."
+        )
+    return s
+
+
+def _config_section(ctx: RunContext) -> Section:
+    s = Section("Config and software", "config")
+    s.table([["software", "version"], *software_versions()])
+    s.p("The config this run used (every key, defaults included):")
+    s.pre(config_toml(ctx.config))
+    return s
+
+
+def _stimuli_section(ctx: RunContext, report_dir: Path) -> Section:
+    s = Section("Stimuli", "stimuli")
+    render = ctx.stage_dir("render")
+    sheet = render / "sheet.png"
+    s.img(sheet, "Contact sheet: one row per clip, frames over time (render.sheet).")
+    manifest = render / "clips" / "manifest.json"
+    if manifest.is_file():
+        clips = _load(manifest)["clips"]
+        rows = [["clip", "condition", "emotion", "example", "frames", "fps", "seconds", "size", "audio"]]
+        links = []
+        for cl in clips:
+            rows.append(
+                [cl["clip_id"], cl["condition"], cl["emotion"], cl["example"], cl["frames"], f"{cl['fps']:g}",
+                 f"{cl['duration']:.2f}", f"{cl['width']}x{cl['height']}", "yes" if cl.get("audio") else "no"]
+            )  # fmt: skip
+            target = Path(cl["path"]) if Path(cl["path"]).is_absolute() else render / "clips" / cl["path"]
+            links.append(Path(_relpath(target, report_dir)).as_posix())
+        s.p(f"{len(clips)} clips; each clip id links to its MP4.")
+        s.table(rows, links={0: links})
+    return s
+
+
+def _relpath(target: Path, start: Path) -> str:
+    import os
+
+    return os.path.relpath(target, start)
+
+
+def _figure2_section(ctx: RunContext) -> Section:
+    s = Section("Figure 2: mocap and the stylized curves", "figure2")
+    st = ctx.stage_dir("stylize")
+    index = _load(st / "takes.json")
+    s.p(
+        "Each panel shows one mocap take's most active stylized channels: the dense mocap curve and each "
+        "method's result, keys marked (as the paper's Figure 2). Mouth and jaw are mocap in every clip."
+    )
+    for f in index.get("figures", []):
+        s.img(st / f["path"], f"{f['emotion']} example {f['example']}: channels {', '.join(f['channels'])}")
+    return s
+
+
+def _figure3_section(ctx: RunContext) -> Section:
+    s = Section("Figure 3: keyframes per method", "figure3")
+    s.img(ctx.stage_dir("analysis") / "figure3.png", "Average keyframes per clip: mocap and each method.")
+    reports = sorted((ctx.stage_dir("stylize") / "reports").glob("*.json"))
+    per: dict[str, list[dict[str, Any]]] = {}
+    for p in reports:
+        r = _load(p)
+        per.setdefault(r["method"], []).append(r["total"])
+    rows = [["method", "takes", "mean keys in (mocap)", "mean keys out", "reduction", "mean rms", "seconds"]]
+    for m, totals in sorted(per.items()):
+        n = len(totals)
+        kin = sum(t["keys_in"] for t in totals) / n
+        kout = sum(t["keys_out"] for t in totals) / n
+        rows.append(
+            [m, n, f"{kin:.0f}", f"{kout:.0f}", f"{100 * (1 - kout / kin):.1f} %" if kin else "-",
+             f"{sum(t['rms'] for t in totals) / n:.4f}", f"{sum(t['seconds'] for t in totals):.2f}"]
+        )  # fmt: skip
+    s.table(rows)
+    s.p("The paper reports a reduction of about 90 % for all three methods.")
+    return s
+
+
+def _run_section(ctx: RunContext) -> Section:
+    s = Section("The run", "run")
+    rows = [["stage", "started (UTC)", "seconds", "files"]]
+    for name in PREVIOUS:
+        m = read_stage_manifest(ctx.stage_dir(name)) or {}
+        rows.append([name, m.get("started", "-"), m.get("seconds", "-"), len(m.get("outputs", {}))])
+    s.table(rows)
+    s.p(
+        f"Run folder: {ctx.out}. Each stage folder has a stage.json ({STAGE_SCHEMA}) with the content hashes "
+        "of its inputs and outputs; a second run with nothing changed skips every stage."
+    )
+    return s
+
+
+def run_report(ctx: RunContext, work: Path) -> None:
+    c = ctx.config
+    report_dir = ctx.stage_dir("report")  # where the files will live (links are relative to it)
+    polish = _load(ctx.stage_dir("stylize") / "polish.json")
+    audio = _load(ctx.stage_dir("render") / "audio.json")
+    sections = [
+        _simulated(ctx, polish, audio),
+        _config_section(ctx),
+        _stimuli_section(ctx, report_dir),
+        _figure2_section(ctx),
+        _figure3_section(ctx),
+        *analysis_sections(ctx),
+        _run_section(ctx),
+    ]
+    title = c.title or f"toonface protocol {c.name}"
+    subtitle = (
+        f"Protocol {c.name}{' (--quick)' if ctx.quick else ''}, seed {c.seed}, "
+        f"report written {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}. Reproduces the protocol of "
+        "Ruhland, Prasad & McDonnell, IEEE CG&A 2017."
+    )
+    with atomic_write(work / "index.html") as fh:
+        fh.write(render_html(title, subtitle, sections))
+    assets_dir = work / "assets"
+    assets_dir.mkdir()
+    assets: dict[Path, str] = {}
+    for sec in sections:
+        for b in sec.blocks:
+            if b.kind == "img" and b.path is not None and b.path.is_file():
+                name = f"{len(assets):02d}-{b.path.name}"
+                shutil.copyfile(b.path, assets_dir / name)
+                assets[b.path] = f"assets/{name}"
+    with atomic_write(work / "report.md") as fh:
+        fh.write(render_markdown(title, subtitle, sections, assets))

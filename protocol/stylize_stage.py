@@ -1,0 +1,307 @@
+"""Stage 1, stylize: every clip's take, the stylize reports, the refined takes, Figure 2.
+
+Writes under ``OUT/stylize/``:
+
+- ``takes/<emotion>-<condition>-<example>.json``: the canonical take of every
+  clip of both experiments (mouth and jaw from mocap in every clip);
+- ``reports/<emotion>-<method>-<example>.json``: the stylize report of each
+  method on each mocap take (keys in/out, reduction, rms; Figure 3 reads them);
+- ``plots/<emotion>-<example>.png``: mocap against each method with keys marked
+  (the paper's Figure 2);
+- ``takes.json``: the index of the clips (condition, emotion, example, take,
+  where it came from), ``polish.json``: which results were polished.
+
+The (mocap take x method) jobs go to the run's executor (local processes or
+a Dask cluster); each job returns its take and report to this process, which
+writes them, so workers need no shared disk.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from protocol.executor import map_ordered
+from protocol.hashing import file_sha256
+from protocol.polish import polish_take
+from protocol.runner import RunContext
+from protocol.takes import cut, join, load_take_source, split_channels, unmatched_patterns
+from stylize.atomic import atomic_path, atomic_write
+from stylize.errors import ToonfaceError
+from stylize.model import Database, Take
+
+METHODS: tuple[str, ...] = ("distance", "sax", "hmm")
+
+
+def clip_id(emotion: str, condition: str, example: int) -> str:
+    return f"{emotion}-{condition}-{example}"
+
+
+@functools.lru_cache(maxsize=4)
+def load_database(files: tuple[str, ...]) -> Database:
+    """The config's database files, or the embedded example database when none are named."""
+    if not files:
+        from stylize.examples import load_database as embedded
+
+        return embedded()
+    from stylize.formats import read_take
+
+    takes = []
+    for f in files:
+        if not Path(f).is_file():
+            raise ToonfaceError("database take not found", path=f)
+        takes.append(read_take(f))
+    return Database(takes)
+
+
+def report_dict(report: Any) -> dict[str, Any]:
+    """The stylize report as the JSON dict of data_schema/report.py."""
+    for attr in ("to_json", "to_dict", "model_dump"):
+        fn = getattr(report, attr, None)
+        if callable(fn):
+            out = fn()
+            return json.loads(out) if isinstance(out, str) else dict(out)
+    if isinstance(report, Mapping):
+        return dict(report)
+    import dataclasses
+
+    if dataclasses.is_dataclass(report):
+        return dataclasses.asdict(report)
+    raise TypeError(f"cannot turn a {type(report).__name__} into report JSON")
+
+
+def stylize_job(job: tuple[Take, tuple[str, ...], str, dict[str, Any], str]) -> tuple[Take, dict[str, Any]]:
+    """One (mocap take, method) job: stylize the take's stylized channels against the database."""
+    from stylize.pipeline import stylize
+
+    take, db_files, method, params, name = job
+    result, report = stylize(take, load_database(db_files), method=method, **params)
+    rep = report_dict(report)
+    rep["take"] = name
+    return result, rep
+
+
+# -- inputs and preflight ------------------------------------------------------------
+
+
+def _source_inputs(ctx: RunContext, sources: list[Any]) -> list[dict[str, Any]]:
+    out = []
+    for s in sources:
+        d = s.model_dump(mode="json")
+        if s.file is not None:
+            p = ctx.resolve(s.file)
+            d["sha256"] = file_sha256(p) if p.is_file() else None
+        out.append(d)
+    return out
+
+
+def stylize_inputs(ctx: RunContext) -> dict[str, Any]:
+    c = ctx.config
+    db = [str(ctx.resolve(f)) for f in c.database.files]
+    return {
+        "seed": c.seed,
+        "mocap": _source_inputs(ctx, c.mocap),
+        "artist": _source_inputs(ctx, c.artist),
+        "database": {f: (file_sha256(f) if Path(f).is_file() else None) for f in db},
+        "channels": c.channels.model_dump(mode="json"),
+        "methods": c.methods.model_dump(mode="json"),
+        "polish": c.polish.model_dump(mode="json"),
+        "seconds": c.render.seconds,
+        "design": {
+            "conditions": c.study.conditions,
+            "refined": [r.model_dump(mode="json") for r in c.study.refined_clips],
+            "emotions": c.study.emotions,
+            "examples": c.study.examples,
+        },
+    }
+
+
+def load_mocap(ctx: RunContext) -> dict[tuple[str, int], Take]:
+    """Every mocap take of the design, cut to the clip length."""
+    out = {}
+    for s in ctx.config.mocap:
+        if s.emotion not in ctx.config.study.emotions or s.example > ctx.config.study.examples:
+            continue
+        take = load_take_source(s, ctx.base)
+        out[(s.emotion, s.example)] = cut(take, s.start, ctx.config.render.seconds)
+    return out
+
+
+def check_channels(ctx: RunContext, mocap: Mapping[tuple[str, int], Take]) -> None:
+    """Every channel name or pattern of ``[channels]`` must match a channel of some mocap take."""
+    have = sorted({ch for t in mocap.values() for ch in t.channels})
+    ch = ctx.config.channels
+    for table, pats in (("stylized", ch.stylized), ("from_mocap", ch.from_mocap)):
+        bad = unmatched_patterns(pats, have)
+        if bad:
+            raise ToonfaceError(
+                f"[channels] {table}: {bad[0]!r} matches no channel of any mocap take "
+                f"(they have e.g. {', '.join(have[:6])})",
+                path=ctx.config_path,
+            )
+
+
+def preflight(ctx: RunContext) -> None:
+    """Checks before any work: takes and database exist, channels match."""
+    c = ctx.config
+    for s in [*c.mocap, *c.artist]:
+        if s.file is not None and not ctx.resolve(s.file).is_file():
+            raise ToonfaceError(
+                f"take file of {s.emotion} example {s.example} not found: {s.file}", path=ctx.config_path
+            )
+    for f in c.database.files:
+        if not ctx.resolve(f).is_file():
+            raise ToonfaceError(f"[database] files: {f} not found", path=ctx.config_path)
+    check_channels(ctx, load_mocap(ctx))
+
+
+# -- the stage -----------------------------------------------------------------------
+
+
+def _write_take(take: Take, path: Path) -> None:
+    from stylize.formats import write_take
+
+    with atomic_path(path) as tmp:
+        write_take(take, tmp)
+
+
+def _write_json(obj: Any, path: Path) -> None:
+    with atomic_write(path) as fh:
+        json.dump(obj, fh, indent=2, sort_keys=True, default=str)
+        fh.write("\n")
+
+
+def _plot_channels(mocap: Take, stylized: list[str], n: int = 4) -> list[str]:
+    """The ``n`` stylized channels that move most in the mocap (Figure 2 shows these)."""
+    spread = {}
+    for name in stylized:
+        v = mocap.curves[name].values
+        spread[name] = float(np.ptp(v)) if v.size else 0.0
+    return sorted(spread, key=lambda k: (-spread[k], k))[:n]
+
+
+def run_stylize(ctx: RunContext, work: Path) -> None:
+    c = ctx.config
+    mocap = load_mocap(ctx)
+    check_channels(ctx, mocap)
+    db_files = tuple(str(ctx.resolve(f)) for f in c.database.files)
+    methods = [m for m in METHODS if m in c.study.conditions or f"{m}-refined" in _refined_conditions(c)]
+    for d in ("takes", "reports", "plots"):
+        (work / d).mkdir()
+
+    jobs, job_keys, kept_of = [], [], {}
+    for (emo, ex), take in sorted(mocap.items()):
+        sty, kept = split_channels(take, c.channels.stylized, c.channels.from_mocap, c.channels.unlisted)
+        kept_of[(emo, ex)] = kept
+        for m in methods:
+            params = dict(getattr(c.methods, m))
+            if c.methods.same_emotion:
+                params.setdefault("emotion", emo)
+            jobs.append((take.subset(sty), db_files, m, params, clip_id(emo, "mocap", ex)))
+            job_keys.append((emo, ex, m))
+    results = map_ordered(ctx.executor, stylize_job, jobs, desc="stylize", progress=ctx.progress)
+
+    index: list[dict[str, Any]] = []
+    styled: dict[tuple[str, int, str], tuple[Take, dict[str, Any]]] = {}
+
+    def add(take: Take, emo: str, cond: str, ex: int, source: str, **extra: Any) -> None:
+        cid = clip_id(emo, cond, ex)
+        path = work / "takes" / f"{cid}.json"
+        _write_take(take, path)
+        index.append(
+            {"clip_id": cid, "condition": cond, "emotion": emo, "example": ex,
+             "take": f"takes/{cid}.json", "source": source, "keys": take.key_count, **extra}
+        )  # fmt: skip
+
+    for (emo, ex, m), (result, rep) in zip(job_keys, results, strict=True):
+        full = join(result, mocap[(emo, ex)], kept_of[(emo, ex)])
+        full.meta.update(emotion=emo, example=ex, condition=m)
+        styled[(emo, ex, m)] = (full, rep)
+        _write_json(rep, work / "reports" / f"{clip_id(emo, m, ex)}.json")
+        if m in c.study.conditions:
+            add(
+                full,
+                emo,
+                m,
+                ex,
+                f"stylize.pipeline.stylize(method={m!r})",
+                report=f"reports/{clip_id(emo, m, ex)}.json",
+            )
+
+    for (emo, ex), take in sorted(mocap.items()):
+        if "mocap" in c.study.conditions:
+            add(take, emo, "mocap", ex, str(take.meta.get("source", "")), credit=take.meta.get("credit"))
+
+    if "artist" in c.study.conditions:
+        for s in c.artist:
+            if (s.emotion, s.example) not in mocap:
+                continue
+            art = cut(load_take_source(s, ctx.base), s.start, c.render.seconds)
+            sty, _ = split_channels(art, c.channels.stylized, [], "drop")
+            full = join(art.subset(sty), mocap[(s.emotion, s.example)], kept_of[(s.emotion, s.example)])
+            add(full, s.emotion, "artist", s.example, str(art.meta.get("source", "")))
+
+    polished = []
+    for r in c.study.refined_clips:
+        method = r.condition.removesuffix("-refined")
+        if method not in METHODS:
+            raise ToonfaceError(
+                f"[study] refined_clips: {r.condition!r} names no method", path=ctx.config_path
+            )
+        cands = sorted(
+            (ex for (emo, ex, m) in styled if emo == r.emotion and m == method),
+            key=lambda ex: (
+                (styled[(r.emotion, ex, method)][1]["total"]["rms"], ex)
+                if c.polish.choose == "lowest_rms"
+                else ex
+            ),
+        )
+        if r.example > len(cands):
+            raise ToonfaceError(
+                f"[study] refined_clips: {r.condition} {r.emotion} example {r.example}, but only "
+                f"{len(cands)} {method} results of {r.emotion} exist",
+                path=ctx.config_path,
+            )
+        src_ex = cands[r.example - 1]
+        base_take = styled[(r.emotion, src_ex, method)][0]
+        ref = polish_take(base_take, c.polish, keep=kept_of[(r.emotion, src_ex)])
+        ref.meta.update(
+            condition=r.condition, example=r.example, refined_from=clip_id(r.emotion, method, src_ex)
+        )
+        src_id = clip_id(r.emotion, method, src_ex)
+        add(ref, r.emotion, r.condition, r.example, f"protocol.polish of {src_id}", polished_from=src_id)
+        polished.append(
+            {"clip_id": clip_id(r.emotion, r.condition, r.example), "from": src_id,
+             "keys_before": base_take.key_count, "keys_after": ref.key_count}
+        )  # fmt: skip
+
+    from stylize.plot import plot_takes
+
+    figures = []
+    for (emo, ex), take in sorted(mocap.items()):
+        sty, _ = split_channels(take, c.channels.stylized, c.channels.from_mocap, c.channels.unlisted)
+        chans = _plot_channels(take, sty)
+        panel = {"mocap": take.subset(chans)}
+        for m in methods:
+            if (emo, ex, m) in styled:
+                panel[m] = styled[(emo, ex, m)][0].subset(
+                    [ch for ch in chans if ch in styled[(emo, ex, m)][0].curves]
+                )
+        out = work / "plots" / f"{emo}-{ex}.png"
+        with atomic_path(out) as tmp:
+            plot_takes(panel, tmp, channels=chans, title=f"{emo} example {ex}: mocap and the three methods")
+        figures.append({"emotion": emo, "example": ex, "path": f"plots/{emo}-{ex}.png", "channels": chans})
+
+    _write_json({"schema": "toonface.protocol.takes/1", "clips": index, "figures": figures},
+                work / "takes.json")  # fmt: skip
+    _write_json({"schema": "toonface.protocol.polish/1", "params": c.polish.model_dump(mode="json"),
+                 "refined": polished}, work / "polish.json")  # fmt: skip
+
+
+def _refined_conditions(c: Any) -> list[str]:
+    return sorted({r.condition for r in c.study.refined_clips})

@@ -1,0 +1,157 @@
+"""The stage runner: content-hash skipping, --from, resume after an interruption, out-dir claims.
+
+Stages here are small functions over real files, so every check is about
+the runner's own contract, not about what a stage computes.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+
+from protocol.hashing import path_sha256
+from protocol.runner import (
+    RunContext,
+    Stage,
+    claim_out_dir,
+    read_stage_manifest,
+    run_stages,
+    stage_output_hash,
+)
+from stylize.errors import ToonfaceError
+
+
+def _ctx(tmp_path: Path, source: Path) -> RunContext:
+    cfg = SimpleNamespace(name="demo")
+    ctx = RunContext(config=cfg, config_path=None, base=tmp_path, out=tmp_path / "run", progress=False)
+    ctx.log = lambda msg: None
+    ctx.source = source  # type: ignore[attr-defined]
+    return ctx
+
+
+def _stages(calls: list[str], fail_at: str | None = None) -> list[Stage]:
+    def first(ctx, work):
+        calls.append("first")
+        (work / "upper.txt").write_text(ctx.source.read_text().upper())
+
+    def second(ctx, work):
+        calls.append("second")
+        if fail_at == "second":
+            (work / "half.txt").write_text("half")
+            raise KeyboardInterrupt
+        text = (ctx.stage_dir("first") / "upper.txt").read_text()
+        (work / "count.txt").write_text(str(len(text)))
+
+    def third(ctx, work):
+        calls.append("third")
+        (work / "done.txt").write_text((ctx.stage_dir("second") / "count.txt").read_text() + "!")
+
+    return [
+        Stage("first", first, lambda ctx: {"source": path_sha256(ctx.source)}),
+        Stage("second", second, lambda ctx: {"first": stage_output_hash(ctx, "first")}),
+        Stage("third", third, lambda ctx: {"second": stage_output_hash(ctx, "second")}),
+    ]
+
+
+@pytest.fixture
+def setup(tmp_path):
+    src = tmp_path / "source.txt"
+    src.write_text("hello")
+    ctx = _ctx(tmp_path, src)
+    claim_out_dir(ctx.out, "demo")
+    return ctx, src
+
+
+def test_second_run_skips_every_stage(setup):
+    ctx, _ = setup
+    calls: list[str] = []
+    assert run_stages(ctx, _stages(calls)) == {"first": "ran", "second": "ran", "third": "ran"}
+    assert (ctx.out / "third" / "done.txt").read_text() == "5!"
+    calls.clear()
+    assert set(run_stages(ctx, _stages(calls)).values()) == {"skipped"}
+    assert calls == []
+
+
+def test_changed_input_reruns_that_stage_and_what_depends_on_it(setup):
+    ctx, src = setup
+    calls: list[str] = []
+    run_stages(ctx, _stages(calls))
+    src.write_text("hello world")
+    calls.clear()
+    run_stages(ctx, _stages(calls))
+    assert calls == ["first", "second", "third"]
+    assert (ctx.out / "third" / "done.txt").read_text() == "11!"
+
+
+def test_same_output_after_rerun_spares_later_stages(setup):
+    ctx, src = setup
+    calls: list[str] = []
+    run_stages(ctx, _stages(calls))
+    src.write_text("HELLO")  # different input, same upper-case output
+    calls.clear()
+    status = run_stages(ctx, _stages(calls))
+    assert calls == ["first"] and status["second"] == "skipped"
+
+
+def test_from_reruns_from_that_stage(setup):
+    ctx, _ = setup
+    calls: list[str] = []
+    run_stages(ctx, _stages(calls))
+    calls.clear()
+    run_stages(ctx, _stages(calls), from_stage="second")
+    assert calls == ["second", "third"]
+    with pytest.raises(ToonfaceError, match="no such stage"):
+        run_stages(ctx, _stages(calls), from_stage="nope")
+
+
+def test_altered_output_reruns_the_stage(setup):
+    ctx, _ = setup
+    calls: list[str] = []
+    run_stages(ctx, _stages(calls))
+    (ctx.out / "second" / "count.txt").write_text("tampered")
+    calls.clear()
+    run_stages(ctx, _stages(calls))
+    assert calls == ["second"]  # its output is the same again, so third is spared
+    assert (ctx.out / "second" / "count.txt").read_text() == "5"
+
+
+def test_interrupted_run_keeps_finished_stages_and_resumes(setup):
+    ctx, _ = setup
+    calls: list[str] = []
+    with pytest.raises(KeyboardInterrupt):
+        run_stages(ctx, _stages(calls, fail_at="second"))
+    assert read_stage_manifest(ctx.out / "first") is not None
+    assert not (ctx.out / "second").exists()
+    assert not (ctx.out / ".second.partial").exists()  # no half-written stage left behind
+    calls.clear()
+    status = run_stages(ctx, _stages(calls))
+    assert status == {"first": "skipped", "second": "ran", "third": "ran"}
+
+
+def test_manifest_records_input_and_output_hashes(setup):
+    ctx, src = setup
+    run_stages(ctx, _stages([]))
+    m = json.loads((ctx.out / "first" / "stage.json").read_text())
+    assert m["inputs"]["inputs"]["source"] == path_sha256(src)
+    assert m["outputs"]["upper.txt"] == path_sha256(ctx.out / "first" / "upper.txt")
+    assert m["protocol"] == "demo" and m["seconds"] >= 0
+
+
+def test_out_dir_of_another_protocol_is_refused(tmp_path):
+    out = tmp_path / "run"
+    claim_out_dir(out, "one")
+    claim_out_dir(out, "one")  # the same protocol again is fine
+    with pytest.raises(ToonfaceError, match="protocol 'one', not 'two'"):
+        claim_out_dir(out, "two")
+
+
+def test_non_empty_foreign_folder_is_refused(tmp_path):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "thesis.tex").write_text("precious")
+    with pytest.raises(ToonfaceError, match="not empty"):
+        claim_out_dir(out, "demo")
+    assert (out / "thesis.tex").read_text() == "precious"
