@@ -1,0 +1,202 @@
+"""The one matcher interface and its result type.
+
+A matcher compares every query (an :class:`~stylize.segmentation.ExampleSegment`
+stretched onto a number of motion frames, Keogh's uniform scaling) with every
+subsequence of a :class:`MotionCurve` and returns one :class:`Profile` per
+query: a distance for each candidate span.  :mod:`stylize.coverage` then
+accepts matches longest segment first without overlap, and
+:mod:`stylize.warping` replaces each matched span by the segment's keys.
+
+``MATCHERS`` maps the method names ``distance``, ``sax`` and ``hmm`` to the
+functions ``profiles(motion, segments, **params) -> list[Profile]``.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.signal import savgol_filter
+
+from stylize.errors import ToonfaceError
+from stylize.model import Curve
+from stylize.segmentation import ExampleSegment, sample_curve
+
+__all__ = ["MATCHERS", "Match", "MotionCurve", "Profile", "Query", "make_queries", "motion_curve"]
+
+RANGE_FLOOR = 1e-6
+
+
+@dataclass(frozen=True, eq=False)
+class MotionCurve:
+    """A dense motion curve p(t): one sample per frame of the take.
+
+    ``p`` are the raw samples; ``smooth`` and ``slope`` are the
+    Savitzky-Golay smoothed values and first derivative (per frame): what
+    the performer meant, without tracker jitter.  Join values and tangents
+    are taken from these, the reported deviation from ``p``.
+    """
+
+    name: str
+    p: NDArray[np.float64]
+    fps: float
+    start: float  # take frame of sample 0
+    smooth: NDArray[np.float64]
+    slope: NDArray[np.float64]
+    curvature: NDArray[np.float64]
+
+    @property
+    def n(self) -> int:
+        return int(self.p.size)
+
+    @property
+    def range(self) -> float:
+        """The channel's value range (floored), the scale of every threshold."""
+        return max(float(np.ptp(self.p)), RANGE_FLOOR)
+
+
+def motion_curve(curve: Curve, fps: float, *, smooth_frames: int = 7, path: str = "") -> MotionCurve:
+    """Sample a dense mocap curve at every frame and smooth it.
+
+    Raises
+    ------
+    ToonfaceError
+        If the curve has NaNs, fewer than 4 keys, or gaps (keys more than
+        1.5 frames apart): stylize expects dense mocap with a key per frame.
+    """
+    where = f"{path}: " if path else ""
+    t, v = curve.times, curve.values
+    if t.size < 4:
+        raise ToonfaceError(
+            f"{where}channel {curve.name!r} has {t.size} keys; a mocap take needs a key per frame"
+        )
+    if not np.all(np.isfinite(v)) or not np.all(np.isfinite(t)):
+        raise ToonfaceError(f"{where}channel {curve.name!r} has NaN values; fill or drop them first")
+    d = np.diff(t)
+    if np.any(d > 1.5):
+        i = int(np.argmax(d > 1.5))
+        raise ToonfaceError(
+            f"{where}channel {curve.name!r} has a gap of {d[i]:g} frames after key {i} (frame {t[i]:g}); "
+            "stylize expects dense mocap with a key per frame (resample or fill the gap first)"
+        )
+    n = round(t[-1] - t[0]) + 1
+    frames = t[0] + np.arange(n)
+    p = curve.evaluate(frames)
+    if not np.all(np.isfinite(p)):
+        raise ToonfaceError(f"{where}channel {curve.name!r} evaluates to NaN")
+    if smooth_frames > 3 and n > smooth_frames:
+        win = smooth_frames | 1
+        s = savgol_filter(p, win, 3, mode="interp")
+        s1 = savgol_filter(p, win, 3, deriv=1, mode="interp")
+        s2 = savgol_filter(p, win, 3, deriv=2, mode="interp")
+    else:
+        s, s1 = p.copy(), np.gradient(p)
+        s2 = np.gradient(s1)
+    return MotionCurve(curve.name, p, fps, float(t[0]), s, s1, s2)
+
+
+@dataclass(frozen=True, eq=False)
+class Query:
+    """An example segment stretched onto ``span`` motion frames (``span + 1`` samples)."""
+
+    segment: ExampleSegment
+    span: int
+    q: NDArray[np.float64]
+    scale: float = 1.0  # Keogh's ScalingFactor: matched length / the segment's own length
+
+    @property
+    def m(self) -> int:
+        return int(self.q.size)
+
+
+def make_queries(
+    segments: Sequence[ExampleSegment], motion_fps: float, n_frames: int, scales: Sequence[float] = (1.0,)
+) -> list[Query]:
+    """Every segment at every uniform scale that fits in ``n_frames`` samples.
+
+    Keogh's uniform scaling (the paper's ScalingFactor): a segment of
+    ``q_length`` is compared at lengths ``ScalingFactor * q_length``.  We
+    stretch the whole segment uniformly rather than only its middle part
+    q_m, so that the artist's tangents stay unbroken inside the segment.
+    """
+    plan: list[tuple[ExampleSegment, int]] = []
+    for seg in segments:
+        seen: set[int] = set()
+        for s in scales:
+            span = seg.span_frames(motion_fps, s)
+            if span in seen or span + 1 > n_frames or span < 2:
+                continue
+            seen.add(span)
+            plan.append((seg, span))
+    # Evaluate each parent example curve once, at the samples of all its queries.
+    by_parent: dict[int, list[int]] = {}
+    for i, (seg, _) in enumerate(plan):
+        by_parent.setdefault(id(seg.parent), []).append(i)
+    values: list[NDArray[np.float64] | None] = [None] * len(plan)
+    for idx in by_parent.values():
+        seg0 = plan[idx[0]][0]
+        times = [plan[i][0].sample_times(plan[i][1]) + plan[i][0].origin for i in idx]
+        flat = sample_curve(seg0.parent, np.concatenate(times))
+        cuts = np.cumsum([t.size for t in times])[:-1]
+        for i, v in zip(idx, np.split(flat, cuts), strict=True):
+            values[i] = v
+    out: list[Query] = []
+    for (seg, span), v in zip(plan, values, strict=True):
+        own = seg.duration / seg.fps * motion_fps
+        out.append(Query(seg, span, v, span / own))
+    return out
+
+
+@dataclass(eq=False)
+class Profile:
+    """Distances of one query to candidate spans of the motion curve.
+
+    ``starts[i]``..``ends[i]`` (inclusive sample indices) is candidate ``i``
+    and ``dist[i]`` its distance on the method's threshold scale; ``inf``
+    where the candidate is ruled out.  ``tiebreak`` (optional) orders equal
+    distances.  ``path(i)`` returns the time map of candidate ``i`` as
+    ``(example_times, motion_samples)``, both increasing.
+    """
+
+    query: Query
+    starts: NDArray[np.int64]
+    ends: NDArray[np.int64]
+    dist: NDArray[np.float64]
+    tiebreak: NDArray[np.float64] | None = None
+    path: Callable[[int], tuple[NDArray[np.float64], NDArray[np.float64]]] | None = None
+
+    def time_map(self, i: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        if self.path is not None:
+            return self.path(i)
+        seg = self.query.segment
+        return (np.array([0.0, seg.duration]), np.array([float(self.starts[i]), float(self.ends[i])]))
+
+
+@dataclass(frozen=True, eq=False)
+class Match:
+    """An accepted match: motion samples ``start``..``end`` take the segment's keys."""
+
+    segment: ExampleSegment
+    start: int
+    end: int
+    scale: float
+    distance: float
+    example_times: NDArray[np.float64] = field(repr=False)
+    motion_samples: NDArray[np.float64] = field(repr=False)
+
+
+class _Lazy(dict):
+    """Imports a matcher module on first use."""
+
+    def __missing__(self, key: str) -> Callable[..., list[Profile]]:
+        if key not in ("distance", "sax", "hmm"):
+            raise ToonfaceError(f"unknown method {key!r} (use distance, sax or hmm)")
+        fn = importlib.import_module(f"stylize.matchers.{key}").profiles
+        self[key] = fn
+        return fn
+
+
+MATCHERS: dict[str, Callable[..., list[Profile]]] = _Lazy()

@@ -1,0 +1,292 @@
+"""The stylization entry point: ``stylize(take, database, method=...)`` and its CLI.
+
+Per curve, as in the paper: the example curves of the channel are segmented
+(:mod:`stylize.segmentation`), every segment is compared with the motion
+curve by the chosen matcher (:mod:`stylize.matchers`), matches are accepted
+longest first without overlap (:mod:`stylize.coverage`) and the matched spans
+are replaced by the warped artist keys, C1 at every join
+(:mod:`stylize.warping`).  Coupled channels can share key times
+(:mod:`stylize.couple`).
+
+Thresholds (``threshold``; None picks the method's default)
+    distance: RMS deviation per frame / channel range (default 0.06);
+    sax: z-normalised Euclidean distance per sample, also the bound the
+    MINDIST lower bound prunes with (default 0.45);
+    hmm: Viterbi path cost per example node / channel range (default 0.12).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from data_schema.report import Report, ReportFigures
+from stylize.couple import couple, parse_groups
+from stylize.coverage import cover
+from stylize.errors import ToonfaceError
+from stylize.matchers import MATCHERS, make_queries, motion_curve
+from stylize.model import Curve, Database, Take
+from stylize.segmentation import segment_dictionary
+from stylize.warping import assemble
+
+METHODS = ("distance", "sax", "hmm")
+DEFAULT_THRESHOLD = {"distance": 0.06, "sax": 0.45, "hmm": 0.12}
+DEFAULT_AMPLITUDE = {"distance": "keep", "sax": "fit", "hmm": "fit"}
+
+
+@dataclass(frozen=True)
+class Params:
+    """Every parameter of a stylization run (the CLI's options, same names).
+
+    Common: ``k`` (minimum keys per segment, >= 2), ``split`` (salient|middle,
+    see :mod:`stylize.segmentation`), ``scales`` (Keogh's ScalingFactors
+    tried, each in 0.25..4), ``threshold`` (module docstring), ``search``
+    (best|first, :mod:`stylize.coverage`), ``amplitude`` (keep|fit, None =
+    method default, :mod:`stylize.warping`), ``gap_tolerance`` (fraction of
+    the channel range a gap bridge may stray from the smoothed mocap before
+    a breakdown key is added; None = no extra keys), ``smooth_frames``
+    (Savitzky-Golay window for join values/tangents and HMM features; 0 =
+    raw), ``emotion`` (use only examples of this emotion), ``any_channel``
+    (match every example curve against every channel), ``skip_short``
+    (skip example curves with fewer than k keys rather than fail),
+    ``couple`` (groups of channels sharing key times, or "auto").
+    distance: ``offset`` (mean|start|none).  sax: ``alphabet`` (3..10),
+    ``paa`` (w, PAA segments, <= every query's length).  hmm: ``band`` (largest
+    jump k - j per example node), ``hmm_step`` (motion frames between example
+    nodes), ``feature_frames`` (h in phi = [p, h p', h^2 p'']), ``lam``
+    (lambda, None = the paper's ratio of curve lengths).
+    """
+
+    k: int = 3
+    split: str = "salient"
+    scales: tuple[float, ...] = (0.8, 0.9, 1.0, 1.12, 1.25)
+    threshold: float | None = None
+    search: str = "best"
+    amplitude: str | None = None
+    gap_tolerance: float | None = 0.06
+    smooth_frames: int = 7
+    emotion: str | None = None
+    any_channel: bool = False
+    skip_short: bool = False
+    couple: tuple[str, ...] = ()
+    offset: str = "mean"
+    alphabet: int = 5
+    paa: int = 8
+    band: int = 4
+    hmm_step: int = 2
+    feature_frames: float = 6.0
+    lam: float | None = None
+    gain_limits: tuple[float, float] = field(default=(0.25, 4.0))
+
+    def resolved(self, method: str) -> Params:
+        return dataclasses.replace(
+            self,
+            threshold=DEFAULT_THRESHOLD[method] if self.threshold is None else self.threshold,
+            amplitude=DEFAULT_AMPLITUDE[method] if self.amplitude is None else self.amplitude,
+        )
+
+    def validate(self) -> None:
+        """Raise :class:`ToonfaceError` naming the first parameter out of range."""
+
+        def bad(msg: str) -> None:
+            raise ToonfaceError(f"parameter {msg}")
+
+        if not isinstance(self.k, int) or self.k < 2:
+            bad(f"k={self.k!r}: a segment needs at least k >= 2 keys")
+        if self.split not in ("salient", "middle"):
+            bad(f"split={self.split!r}: use salient or middle")
+        if not self.scales or any(not (0.25 <= s <= 4.0) for s in self.scales):
+            bad(f"scales={self.scales!r}: each ScalingFactor must be in 0.25..4")
+        if self.threshold is not None and not (np.isfinite(self.threshold) and self.threshold > 0):
+            bad(f"threshold={self.threshold!r}: must be a positive number")
+        if self.search not in ("best", "first"):
+            bad(f"search={self.search!r}: use best or first")
+        if self.amplitude not in (None, "keep", "fit"):
+            bad(f"amplitude={self.amplitude!r}: use keep or fit")
+        if self.gap_tolerance is not None and not self.gap_tolerance > 0:
+            bad(f"gap_tolerance={self.gap_tolerance!r}: must be positive (or None)")
+        if not isinstance(self.smooth_frames, int) or not 0 <= self.smooth_frames <= 61:
+            bad(f"smooth_frames={self.smooth_frames!r}: use 0..61")
+        if self.offset not in ("mean", "start", "none"):
+            bad(f"offset={self.offset!r}: use mean, start or none")
+        if not isinstance(self.alphabet, int) or not 3 <= self.alphabet <= 10:
+            bad(f"alphabet={self.alphabet!r}: SAX alphabets have 3..10 symbols")
+        if not isinstance(self.paa, int) or self.paa < 1:
+            bad(f"paa={self.paa!r}: w must be a positive number of PAA segments")
+        if not isinstance(self.band, int) or self.band < 1:
+            bad(f"band={self.band!r}: the largest jump must be at least 1 frame")
+        if not isinstance(self.hmm_step, int) or self.hmm_step < 1:
+            bad(f"hmm_step={self.hmm_step!r}: must be at least 1 frame")
+        if self.band < self.hmm_step:
+            bad(f"band={self.band} < hmm_step={self.hmm_step}: the path could not keep pace")
+        if not self.feature_frames > 0:
+            bad(f"feature_frames={self.feature_frames!r}: must be positive")
+        if self.lam is not None and not (np.isfinite(self.lam) and self.lam > 0):
+            bad(f"lam={self.lam!r}: lambda must be positive (or None for the paper's ratio)")
+        lo, hi = self.gain_limits
+        if not 0 < lo <= 1 <= hi:
+            bad(f"gain_limits={self.gain_limits!r}: need 0 < low <= 1 <= high")
+
+    def as_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["scales"] = list(self.scales)
+        d["couple"] = list(self.couple)
+        d["gain_limits"] = list(self.gain_limits)
+        return d
+
+
+def _figures(before: list[Curve], after: list[Curve], matches: int, seconds: float) -> ReportFigures:
+    k_in = sum(len(c) for c in before)
+    k_out = sum(len(c) for c in after)
+    sq, n, mx = 0.0, 0, 0.0
+    for b, a in zip(before, after, strict=True):
+        d = a.evaluate(b.times) - b.values
+        sq += float(d @ d)
+        n += d.size
+        mx = max(mx, float(np.abs(d).max()) if d.size else 0.0)
+    return ReportFigures(
+        keys_in=k_in,
+        keys_out=k_out,
+        reduction=1.0 - k_out / k_in if k_in else 0.0,
+        rms=float(np.sqrt(sq / n)) if n else 0.0,
+        max_dev=mx,
+        matches=matches,
+        seconds=seconds,
+    )
+
+
+def stylize_curve(
+    curve: Curve, fps: float, database: Database, method: str, params: Params, path: str = ""
+) -> tuple[Curve, int]:
+    """One channel: (stylized curve, number of matches).  ``params`` must be resolved."""
+    motion = motion_curve(curve, fps, smooth_frames=params.smooth_frames, path=path)
+    segments = segment_dictionary(
+        database,
+        curve.name,
+        k=params.k,
+        split=params.split,
+        emotion=params.emotion,
+        motion_fps=fps,
+        any_channel=params.any_channel,
+        skip_short=params.skip_short,
+    )
+    matches = []
+    if segments and np.ptp(motion.p) > 0:
+        queries = make_queries(segments, fps, motion.n, params.scales)
+        if method == "sax":
+            short = min((q for q in queries), key=lambda q: q.m, default=None)
+            if short is not None and params.paa > short.m:
+                raise ToonfaceError(
+                    f"parameter paa={params.paa}: w is larger than segment {short.segment.first}.."
+                    f"{short.segment.last} of example curve {short.segment.channel!r} ({short.m} samples);"
+                    " lower paa or raise k"
+                )
+        profs = MATCHERS[method](motion, queries, **params.as_dict())
+        matches = cover(motion.n, profs, threshold=float(params.threshold), search=params.search)
+    out = assemble(
+        motion,
+        matches,
+        amplitude=str(params.amplitude),
+        gap_tolerance=params.gap_tolerance,
+        gain_limits=params.gain_limits,
+    )
+    return out, len(matches)
+
+
+def stylize(
+    take: Take,
+    database: Database,
+    method: str = "distance",
+    *,
+    take_name: str | None = None,
+    database_names: list[str] | None = None,
+    **params: Any,
+) -> tuple[Take, Report]:
+    """Stylize a dense mocap take against a database of hand-keyed example takes.
+
+    Parameters
+    ----------
+    take : Take
+        Dense mocap (a key per frame on every channel).
+    database : Database
+        Example (artist-keyed) takes.
+    method : {"distance", "sax", "hmm"}
+    take_name, database_names : optional
+        What the report calls the take and the database.
+    **params
+        Any field of :class:`Params`.
+
+    Returns
+    -------
+    (Take, Report)
+        The stylized take (same channels, fps and rig) and its report.
+
+    Raises
+    ------
+    ToonfaceError
+        Unknown method or parameter, a parameter out of range, an empty
+        database, no channel in common, a take with NaNs or gaps, an example
+        curve shorter than ``k``.
+    """
+    t_start = time.perf_counter()
+    if method not in METHODS:
+        raise ToonfaceError(f"unknown method {method!r} (use {', '.join(METHODS)})")
+    names = {f.name for f in dataclasses.fields(Params)}
+    unknown = sorted(set(params) - names)
+    if unknown:
+        raise ToonfaceError(f"unknown parameter {unknown[0]!r} (known: {', '.join(sorted(names))})")
+    if "scales" in params:
+        params["scales"] = tuple(params["scales"])
+    if "couple" in params:
+        params["couple"] = tuple(params["couple"])
+    p = Params(**params)
+    p.validate()
+    p = p.resolved(method)
+    src = take_name or str(take.meta.get("source") or take.meta.get("name") or "<take>")
+    if not database.takes or not any(tk.curves for tk in database.takes):
+        raise ToonfaceError("the example database is empty: give at least one example take")
+    if p.emotion is not None and p.emotion not in database.emotions:
+        raise ToonfaceError(
+            f"the database has no example of emotion {p.emotion!r} "
+            f"(it has {', '.join(database.emotions) or 'none'})"
+        )
+    if not take.curves:
+        raise ToonfaceError(f"{src}: the take has no channels")
+    common = [c for c in take.channels if c in set(database.channels)]
+    if not common and not p.any_channel:
+        raise ToonfaceError(
+            f"{src}: no channel in common with the database (take: {', '.join(take.channels[:4])}...; "
+            f"database: {', '.join(database.channels[:4])}...); use matching channel names or any_channel"
+        )
+    groups = parse_groups(p.couple, take.channels)
+    curves: dict[str, Curve] = {}
+    counts: dict[str, tuple[int, float]] = {}
+    for name, c in take.curves.items():
+        t0 = time.perf_counter()
+        curves[name], n = stylize_curve(c, take.fps, database, method, p, path=src)
+        counts[name] = (n, time.perf_counter() - t0)
+    curves = couple(curves, groups)
+    seconds = time.perf_counter() - t_start
+    channels = {n: _figures([take.curves[n]], [curves[n]], *counts[n]) for n in take.curves}
+    total = _figures(
+        list(take.curves.values()),
+        [curves[n] for n in take.curves],
+        sum(v[0] for v in counts.values()),
+        seconds,
+    )
+    meta = dict(take.meta)
+    meta.update({"stylized": method, "stylized_from": src})
+    out = Take(curves, take.fps, take.rig, meta)
+    report = Report(
+        method=method,
+        take=src,
+        database=database_names or ["<database>"],
+        params=p.as_dict(),
+        total=total,
+        channels=channels,
+    )
+    return out, report

@@ -1,0 +1,221 @@
+"""Curve warping (paper, section "Curve Warping").
+
+Each matched span of the motion curve is replaced by the example segment's
+keys: key times follow the match's time map (uniform for distance and SAX,
+the Viterbi correspondence for HMM), and values are warped so that the
+segment meets the motion curve with the paper's endpoint constraints
+
+    p(r*) = w(p(r*)),  p(r* + n(s) - 1) = w(p(r* + n(s) - 1))       (values)
+    p'(r*) = w'(p(r*)), p'(r* + n(s) - 1) = w'(p(r* + n(s) - 1))    (tangents)
+
+i.e. C1 continuity at every join.  The warp adds to the segment the
+deviation offset h(t) that solves the 1-D Laplace ("Poisson-like")
+interpolation of the value deviations at both ends: linear in 1-D
+(h'' = 0), applied key by key (value += h, both slopes += h'), so the
+artist's keys, eases and holds are kept.  Then the tangent constraints set
+the two end keys' slopes to the performer's, which changes only the first
+and last Bezier interval of the segment.  (A cubic Hermite spread of the
+tangent deviation over the whole span, which we tried first, bends long
+segments far from both curves.)
+
+Amplitude
+    ``amplitude="keep"`` keeps the artist's amplitude (only the offset h);
+    ``"fit"`` first maps the segment by the least-squares gain and offset onto
+    the span (gain clamped to ``gain_limits``), which a scale-free match
+    (SAX, HMM) needs.
+
+Gaps (the paper deletes uncovered points; it does not say how the curve is
+closed)
+    :func:`bridge_gap` closes a span no segment matched with one Bezier
+    interval whose end tangents are the performer's (so the joins stay C1),
+    and, if ``gap_tolerance`` is given, adds keys where the bridge strays more
+    than ``gap_tolerance * range`` from the smoothed mocap (largest deviation
+    first, as an animator adds a breakdown).  Those keys are flagged
+    ``breakdown``.
+
+Output keys carry explicit tangents (``tangent_type`` "aligned"), so that a
+DCC tool does not recompute warped slopes as auto tangents.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stylize.errors import ToonfaceError
+from stylize.matchers import Match, MotionCurve
+from stylize.model import NONWEIGHTED, Curve, Key
+
+
+def hermite(
+    u: NDArray[np.float64], length: float, d0: float, s0: float, d1: float, s1: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Cubic Hermite h(u) on [0, 1] of a span ``length`` frames long, and dh/dt."""
+    u2, u3 = u * u, u * u * u
+    h = (
+        (2 * u3 - 3 * u2 + 1) * d0
+        + (u3 - 2 * u2 + u) * length * s0
+        + (-2 * u3 + 3 * u2) * d1
+        + (u3 - u2) * length * s1
+    )
+    dh = (
+        (6 * u2 - 6 * u) * d0
+        + (3 * u2 - 4 * u + 1) * length * s0
+        + (-6 * u2 + 6 * u) * d1
+        + (3 * u2 - 2 * u) * length * s1
+    ) / length
+    return h, dh
+
+
+def _time_mapped(match: Match, t0: float) -> list[Key]:
+    """The segment's keys placed on the span: times by the match's time map, slopes rescaled."""
+    keys = match.segment.keys
+    tau = np.array([k.time for k in keys])
+    f = np.interp(tau, match.example_times, match.motion_samples)
+    f[0], f[-1] = match.start, match.end
+    rate = np.gradient(f, tau) if tau.size > 2 else np.full(tau.size, (f[-1] - f[0]) / (tau[-1] - tau[0]))
+    out = []
+    for k, fk, a in zip(keys, f, rate, strict=True):
+        out.append(replace(k, time=t0 + float(fk), in_slope=k.in_slope / a, out_slope=k.out_slope / a))
+    return out
+
+
+def warp_segment(
+    match: Match,
+    motion: MotionCurve,
+    *,
+    amplitude: str = "keep",
+    gain_limits: tuple[float, float] = (0.25, 4.0),
+) -> list[Key]:
+    """The keys that replace ``motion`` on ``match``'s span (module docstring).
+
+    Returns keys in take frames, the first at ``match.start`` and the last at
+    ``match.end``, each end with the smoothed mocap's value and slope.
+    """
+    if amplitude not in ("keep", "fit"):
+        raise ToonfaceError(f"unknown amplitude {amplitude!r} (use keep or fit)")
+    t0 = motion.start
+    keys = _time_mapped(match, t0)
+    # Join intervals must be Bezier: a linear or constant interval ignores tangents.
+    keys[0] = replace(keys[0], interpolation="bezier")
+    keys[-2] = replace(keys[-2], interpolation="bezier")
+    s, e = match.start, match.end
+    target = motion.smooth
+    if amplitude == "fit":
+        w = Curve(motion.name, keys).evaluate(t0 + np.arange(s, e + 1))
+        var = float(np.var(w))
+        g = 1.0
+        if var > 1e-12 * max(motion.range, 1e-12) ** 2:
+            g = float(np.mean((w - w.mean()) * (target[s : e + 1] - target[s : e + 1].mean())) / var)
+            g = min(max(g, gain_limits[0]), gain_limits[1])
+        c = float(target[s : e + 1].mean() - g * w.mean())
+        keys = [
+            replace(k, value=g * k.value + c, in_slope=g * k.in_slope, out_slope=g * k.out_slope)
+            for k in keys
+        ]
+    length = float(e - s)
+    d0 = target[s] - keys[0].value
+    d1 = target[e] - keys[-1].value
+    ft = np.array([k.time - t0 for k in keys])
+    h = d0 + (d1 - d0) * (ft - s) / length
+    dh = (d1 - d0) / length
+    out = [
+        replace(
+            k,
+            value=k.value + float(hk),
+            in_slope=k.in_slope + dh,
+            out_slope=k.out_slope + dh,
+            tangent_type="aligned",
+        )
+        for k, hk in zip(keys, h, strict=True)
+    ]
+    # Exact ends (no rounding drift): the performer's value and tangent.
+    out[0] = replace(
+        out[0],
+        time=t0 + s,
+        value=float(target[s]),
+        out_slope=float(motion.slope[s]),
+        in_slope=float(motion.slope[s]),
+    )
+    out[-1] = replace(
+        out[-1],
+        time=t0 + e,
+        value=float(target[e]),
+        in_slope=float(motion.slope[e]),
+        out_slope=float(motion.slope[e]),
+    )
+    return out
+
+
+def _mocap_key(motion: MotionCurve, i: int, breakdown: bool = False) -> Key:
+    s = float(motion.slope[i])
+    return Key(
+        motion.start + i,
+        float(motion.smooth[i]),
+        "bezier",
+        s,
+        s,
+        NONWEIGHTED,
+        NONWEIGHTED,
+        "aligned",
+        breakdown,
+    )
+
+
+def bridge_gap(motion: MotionCurve, a: int, b: int, gap_tolerance: float | None = None) -> list[Key]:
+    """Keys closing samples ``a``..``b`` that no segment matched (module docstring)."""
+    idx = [a, b]
+    if gap_tolerance is not None and b - a > 3:
+        tol = gap_tolerance * motion.range
+        x, y, sl = np.arange(motion.n, dtype=float), motion.smooth, motion.slope
+        stack = [(a, b)]
+        while stack:
+            lo, hi = stack.pop()
+            if hi - lo < 4:
+                continue
+            f = np.arange(lo + 1, hi)
+            h, _ = hermite((x[f] - lo) / (hi - lo), float(hi - lo), y[lo], sl[lo], y[hi], sl[hi])
+            dev = np.abs(h - y[f])
+            j = int(np.argmax(dev))
+            if dev[j] > tol:
+                mid = int(f[j])
+                idx.append(mid)
+                stack.extend([(lo, mid), (mid, hi)])
+    idx = sorted(set(idx))
+    return [_mocap_key(motion, i, breakdown=i not in (a, b)) for i in idx]
+
+
+def _merge(left: Key, right: Key) -> Key:
+    """One key where two runs join: the in side of ``left``, the out side of ``right``."""
+    return replace(right, in_slope=left.in_slope, in_weight=left.in_weight)
+
+
+def assemble(
+    motion: MotionCurve,
+    matches: Sequence[Match],
+    *,
+    amplitude: str = "keep",
+    gap_tolerance: float | None = None,
+    gain_limits: tuple[float, float] = (0.25, 4.0),
+) -> Curve:
+    """The stylized curve: warped segments on their spans, bridges in between."""
+    runs: list[list[Key]] = []
+    pos = 0
+    for m in sorted(matches, key=lambda m: m.start):
+        if m.start > pos:
+            runs.append(bridge_gap(motion, pos, m.start, gap_tolerance))
+        runs.append(warp_segment(m, motion, amplitude=amplitude, gain_limits=gain_limits))
+        pos = m.end
+    if pos < motion.n - 1 or not runs:
+        runs.append(bridge_gap(motion, pos, motion.n - 1, gap_tolerance))
+    keys: list[Key] = []
+    for run in runs:
+        if keys and abs(keys[-1].time - run[0].time) < 1e-9:
+            keys[-1] = _merge(keys[-1], run[0])
+            keys.extend(run[1:])
+        else:
+            keys.extend(run)
+    return Curve(motion.name, keys)
