@@ -19,8 +19,6 @@ Only :mod:`study.experiment` imports this module (it imports psychopy).
 from __future__ import annotations
 
 import collections
-import hashlib
-import subprocess
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,6 +27,7 @@ import numpy as np
 from psychopy import core, visual
 
 from data_schema.clips import ClipEntry
+from study.clipdecode import decode_frames, extract_wav
 from stylize.errors import ToonfaceError
 
 DECODE_CACHE_BYTES = 512 * 2**20
@@ -45,45 +44,40 @@ class PlaybackLog:
     aborted: bool = False  # escape pressed during the clip
 
 
-def decode_frames(path: Path, width: int, height: int, frame_step: int = 1) -> np.ndarray:
-    """Decode a clip to (n, height, width, 3) uint8 RGB with ffmpeg, keeping every ``frame_step``-th frame."""
-    vf = f"scale={width}:{height}:flags=neighbor"
-    if frame_step > 1:
-        vf = f"select=not(mod(n\\,{frame_step})),{vf}"
-    cmd = ["ffmpeg", "-v", "error", "-nostdin", "-i", str(path), "-map", "0:v:0", "-vf", vf]
-    cmd += ["-fps_mode", "passthrough", "-f", "rawvideo", "-pix_fmt", "rgb24", "-"]
-    proc = subprocess.run(cmd, capture_output=True)
-    if proc.returncode != 0:
-        msg = proc.stderr.decode(errors="replace").strip().splitlines()
-        raise ToonfaceError(f"cannot decode clip ({msg[-1] if msg else 'ffmpeg failed'})", path=path)
-    frame_bytes = width * height * 3
-    n = len(proc.stdout) // frame_bytes
-    if n == 0:
-        raise ToonfaceError("clip has no video frames", path=path)
-    return np.frombuffer(proc.stdout[: n * frame_bytes], np.uint8).reshape(n, height, width, 3)
+def to_texture(frame: np.ndarray, signed: bool) -> np.ndarray:
+    """uint8 RGB image (row 0 at the top) to an ImageStim array, row 0 at the bottom.
 
-
-def extract_wav(path: Path, folder: Path) -> Path | None:
-    """The clip's audio track as a 16-bit WAV in ``folder`` (None if the clip has no audio)."""
-    out = folder / (hashlib.sha1(str(path.resolve()).encode()).hexdigest()[:16] + ".wav")
-    if out.exists():
-        return out
-    cmd = ["ffmpeg", "-v", "error", "-nostdin", "-y", "-i", str(path), "-map", "0:a:0?", "-vn"]
-    cmd += ["-acodec", "pcm_s16le", "-ar", "44100", str(out)]
-    proc = subprocess.run(cmd, capture_output=True)
-    if proc.returncode != 0 or not out.exists() or out.stat().st_size <= 44:
-        out.unlink(missing_ok=True)
-        return None
-    return out
-
-
-def to_texture(frame: np.ndarray) -> np.ndarray:
-    """uint8 RGB image (row 0 at the top) to an ImageStim array: float -1..1, row 0 at the bottom.
-
-    PsychoPy draws numpy textures with row 0 at the bottom of the screen (checked
-    against an X screen grab in tests), so the rows are flipped here.
+    PsychoPy draws numpy textures with row 0 at the bottom of the screen
+    (checked against an X screen grab in tests), so rows are flipped.  Its
+    docs say float textures span -1 (black) .. 1 (white) (``signed``); with
+    psychopy 2026.2 on Mesa they are drawn as 0 .. 1 instead, so the range
+    is measured on the session's window (:func:`texture_range_is_signed`).
     """
-    return np.flipud(frame).astype(np.float32) * np.float32(2.0 / 255.0) - np.float32(1.0)
+    out = np.flipud(frame).astype(np.float32)
+    if signed:
+        return out * np.float32(2.0 / 255.0) - np.float32(1.0)
+    return out * np.float32(1.0 / 255.0)
+
+
+def texture_range_is_signed(win: visual.Window) -> bool:
+    """Draw a 0.5-grey float texture into the back buffer and read it back: -1..1 or 0..1?
+
+    Raises ToonfaceError if neither (clip frames would not reach the screen as decoded).
+    """
+    probe = visual.ImageStim(win, image=np.full((4, 4, 3), 0.5, np.float32), size=(2, 2), units="norm")
+    probe.draw()
+    shot = np.asarray(win._getFrame(buffer="back"), dtype=float)
+    win.clearBuffer()
+    h, w = shot.shape[:2]
+    value = shot[h // 2, w // 2].mean()
+    if abs(value - 191.25) < 12:
+        return True
+    if abs(value - 127.5) < 12:
+        return False
+    raise ToonfaceError(
+        f"a 0.5-grey texture drew as {value:.0f}/255: clip frames would not reach the screen as decoded "
+        "(check the OpenGL driver or use another psychopy version)"
+    )
 
 
 class FramePlayer:
@@ -121,6 +115,7 @@ class FramePlayer:
         self._tmp = tempfile.TemporaryDirectory(prefix="toonface-audio-")
         self._sounds: dict[Path, object] = {}
         self.audio_available: bool | None = None
+        self.signed = texture_range_is_signed(win)
         self.stim = visual.ImageStim(
             win, image=np.zeros((2, 2, 3), np.float32), units="height", interpolate=True
         )
@@ -175,7 +170,7 @@ class FramePlayer:
         log = PlaybackLog()
         if not self.realtime:
             for k in range(len(data)):
-                self.stim.image = to_texture(data[k])
+                self.stim.image = to_texture(data[k], self.signed)
                 self.stim.draw()
                 self.win.flip()
                 log.flips.append((k * self.frame_step, core.getTime(), 0))
@@ -201,7 +196,7 @@ class FramePlayer:
             if due != shown:
                 if due > shown + 1:
                     log.dropped += due - shown - 1
-                self.stim.image = to_texture(data[due])
+                self.stim.image = to_texture(data[due], self.signed)
                 missed = due - shown - 1 if shown >= 0 else 0
                 shown = due
             else:
