@@ -146,8 +146,8 @@ class RenderConfig(BaseModel):
 
     rig: str = Field(default="toonface-head", description="'toonface-head' (built in) or a .blend/.glb rig")
     engine: Literal["workbench", "cycles", "eevee"] = Field(default="workbench", description="Blender engine")
-    width: int = Field(default=640, ge=16, description="clip width in pixels")
-    height: int = Field(default=480, ge=16, description="clip height in pixels")
+    width: int = Field(default=640, ge=16, multiple_of=2, description="clip width in pixels (even: H.264)")
+    height: int = Field(default=480, ge=16, multiple_of=2, description="clip height in pixels (even)")
     fps: float = Field(default=30.0, gt=0, description="clip frame rate (the paper: 30)")
     samples: int = Field(default=16, ge=1, description="render samples (anti-aliasing)")
     seconds: float | None = Field(
@@ -189,8 +189,8 @@ class QuickConfig(BaseModel):
     model_config = _STRICT
 
     seconds: float = Field(default=1.0, gt=0, description="clip length in seconds")
-    width: int = Field(default=96, ge=16, description="clip width")
-    height: int = Field(default=72, ge=16, description="clip height")
+    width: int = Field(default=96, ge=16, multiple_of=2, description="clip width (even)")
+    height: int = Field(default=72, ge=16, multiple_of=2, description="clip height (even)")
     samples: int = Field(default=1, ge=1, description="render samples")
     participants: int = Field(default=4, ge=2, description="experiment-1 participants")
     female: int = Field(default=2, ge=1, description="of them female")

@@ -47,7 +47,7 @@ def parse_executor(spec: str) -> tuple[str, str | None]:
 
 
 @contextlib.contextmanager
-def open_executor(spec: str = "local", jobs: int = 1) -> Iterator[cf.Executor]:
+def open_executor(spec: str = "local", jobs: int = 1, timeout: float = 10.0) -> Iterator[cf.Executor]:
     """Yield the executor ``spec`` names; close it (never the cluster itself) afterwards."""
     kind, address = parse_executor(spec)
     if jobs < 1:
@@ -66,7 +66,7 @@ def open_executor(spec: str = "local", jobs: int = 1) -> Iterator[cf.Executor]:
             f"--executor {spec}: dask distributed is not installed (pip install 'toonface[cluster]')"
         ) from None
     try:
-        client = Client(address, timeout=10, set_as_default=False)
+        client = Client(address, timeout=timeout, set_as_default=False)
     except (OSError, TimeoutError) as exc:
         raise ToonfaceError(f"--executor {spec}: cannot reach the Dask scheduler ({exc})") from None
     try:

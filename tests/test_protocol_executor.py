@@ -1,0 +1,83 @@
+"""The executor: local processes and a Dask distributed cluster give the same stylize results."""
+
+from __future__ import annotations
+
+import pytest
+
+from protocol.executor import InlineExecutor, map_ordered, open_executor, parse_executor
+from stylize.errors import ToonfaceError
+
+
+def _square(x: int) -> int:
+    return x * x
+
+
+def _boom(x: int) -> int:
+    raise ToonfaceError(f"job {x} failed")
+
+
+@pytest.mark.parametrize(
+    ("spec", "want"),
+    [("local", ("local", None)), ("dask://127.0.0.1:8786", ("dask", "tcp://127.0.0.1:8786"))],
+)
+def test_parse_executor(spec, want):
+    assert parse_executor(spec) == want
+
+
+@pytest.mark.parametrize("spec", ["dask://nohost", "dask://:12", "cluster", "dask://h:port"])
+def test_bad_executor_spec(spec):
+    with pytest.raises(ToonfaceError):
+        parse_executor(spec)
+
+
+def test_local_results_come_back_in_item_order():
+    with open_executor("local", jobs=2) as ex:
+        assert map_ordered(ex, _square, list(range(7)), progress=False) == [x * x for x in range(7)]
+    assert map_ordered(InlineExecutor(), _square, [3, 1], progress=False) == [9, 1]
+
+
+def test_a_failing_job_raises_its_error():
+    with pytest.raises(ToonfaceError, match="job 2 failed"):
+        map_ordered(InlineExecutor(), _boom, [2], progress=False)
+
+
+def test_unreachable_scheduler_is_a_project_error():
+    with pytest.raises(ToonfaceError, match="cannot reach the Dask scheduler"):
+        with open_executor("dask://127.0.0.1:9", jobs=1, timeout=1):
+            pass
+
+
+@pytest.mark.slow
+def test_dask_cluster_gives_the_same_stylized_takes_as_local(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    from stylize.examples.generator import keyed_take, performance_take
+    from stylize.formats import write_take
+
+    from protocol.stylize_stage import stylize_job
+
+    channels = ["browDownLeft", "noseSneerLeft", "headPitch"]
+    db_files = []
+    for i, emo in enumerate(("anger", "anger")):
+        p = tmp_path / f"db{i}.json"
+        t = keyed_take(emo, 9000 + i, 12.0)
+        t.meta["emotion"] = emo
+        write_take(t.subset(channels), p)
+        db_files.append(str(p))
+    take = performance_take("anger", 9100, 3.0).subset(channels)
+    jobs = [(take, tuple(db_files), "distance", {"emotion": "anger"}, "t1"),
+            (take, tuple(db_files), "distance", {"emotion": "anger", "k": 4}, "t2")]  # fmt: skip
+    local = map_ordered(InlineExecutor(), stylize_job, jobs, progress=False)
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, host="127.0.0.1"
+    ) as cluster:
+        spec = "dask://" + cluster.scheduler_address.removeprefix("tcp://")
+        with open_executor(spec) as ex:
+            remote = map_ordered(ex, stylize_job, jobs, progress=False)
+            workers = ex._client.run(lambda: 1)  # the cluster has its two worker processes
+    assert len(workers) == 2
+    for (lt, lr), (rt, rr) in zip(local, remote, strict=True):
+        assert lt.channels == rt.channels
+        for name in lt.channels:
+            assert lt[name].keys == rt[name].keys
+        strip = {k: v for k, v in lr["total"].items() if k != "seconds"}
+        assert strip == {k: v for k, v in rr["total"].items() if k != "seconds"}
