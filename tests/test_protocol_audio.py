@@ -69,7 +69,7 @@ def test_user_wavs_are_copied(tmp_path):
 
 def test_bad_user_wavs_name_the_file(tmp_path):
     (tmp_path / "broken.wav").write_bytes(b"RIFF....nope")
-    with pytest.raises(ToonfaceError, match="broken.wav"):
+    with pytest.raises(ToonfaceError, match=r"broken\.wav"):
         make_audio(AudioConfig(source="files", files={"anger": "broken.wav"}), ["anger"], tmp_path, tmp_path)
     with pytest.raises(ToonfaceError, match="no WAV for emotion 'happiness'"):
         make_audio(AudioConfig(source="files", files={}), ["happiness"], tmp_path, tmp_path)

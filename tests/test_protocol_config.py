@@ -112,7 +112,7 @@ def _write_variant(tmp_path: Path, edit) -> Path:
     ("edit", "message"),
     [
         (lambda t: t.replace("[render]\n", "[render]\nresolution = 3\n"), "render.resolution: unknown key"),
-        (lambda t: t.replace('name = "ruhland2017-default"', 'name = "x"\ncolour = 1'), "colour: unknown key"),
+        (lambda t: t.replace('seed = 2017', 'seed = 2017\ncolour = 1'), "colour: unknown key"),
         (lambda t: t.replace("MySlate_3_Jason_Millers_iPhone.csv", "missing.csv"), "not found"),
         (lambda t: t.replace('from_mocap = ["jaw*"', 'from_mocap = ["lipCornerPuller", "jaw*"'),
          "'lipCornerPuller' matches no channel"),

@@ -50,10 +50,9 @@ def test_unreachable_scheduler_is_a_project_error():
 @pytest.mark.slow
 def test_dask_cluster_gives_the_same_stylized_takes_as_local(tmp_path):
     distributed = pytest.importorskip("distributed")
+    from protocol.stylize_stage import stylize_job
     from stylize.examples.generator import keyed_take, performance_take
     from stylize.formats import write_take
-
-    from protocol.stylize_stage import stylize_job
 
     channels = ["browDownLeft", "noseSneerLeft", "headPitch"]
     db_files = []

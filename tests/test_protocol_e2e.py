@@ -1,0 +1,246 @@
+"""``toonface protocol run --quick`` end to end, skip-on-rerun, resume after a kill, the report in Chromium.
+
+One quick run (module fixture) feeds every test here; the kill test works
+on a copy of it.  The quick run keeps the protocol's structure (every
+condition, block, repetition, question) and must finish in under 3 minutes.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from data_schema.clips import load_clip_manifest
+from data_schema.responses import read_responses
+from protocol.config import apply_quick, load_config
+
+REPO = Path(__file__).resolve().parents[1]
+STAGES = ("stylize", "render", "study", "analysis", "report")
+pytestmark = [pytest.mark.slow, pytest.mark.blender, pytest.mark.display]
+
+
+def _run(args: list[str], **kw) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "protocol", *args], cwd=REPO, capture_output=True, text=True, **kw
+    )
+
+
+def _status(stderr: str) -> dict[str, str]:
+    out = {}
+    for line in stderr.splitlines():
+        for s in STAGES:
+            if line.startswith(f"protocol: {s}: "):
+                rest = line.removeprefix(f"protocol: {s}: ")
+                if rest.startswith("inputs unchanged"):
+                    out[s] = "skipped"
+                elif rest.startswith(("running", "resuming")):
+                    out[s] = rest.split()[0]
+    return out
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    pytest.importorskip("bpy")
+    if shutil.which("ffmpeg") is None or (shutil.which("xvfb-run") is None and not os.environ.get("DISPLAY")):
+        pytest.skip("needs ffmpeg and a display (or xvfb-run)")
+    out = tmp_path_factory.mktemp("quick") / "run"
+    t0 = time.time()
+    proc = _run(["run", "--quick", "--out", str(out), "-j", "2", "--no-progress"], timeout=600)
+    seconds = time.time() - t0
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return out, seconds, proc
+
+
+def test_quick_run_finishes_in_under_three_minutes(quick_run):
+    out, seconds, proc = quick_run
+    print(f"quick protocol run: {seconds:.1f} s")
+    assert seconds < 180
+    assert _status(proc.stderr) == dict.fromkeys(STAGES, "running")
+    for s in STAGES:
+        assert json.loads((out / s / "stage.json").read_text())["stage"] == s
+
+
+def test_quick_run_keeps_every_condition_and_renders_every_clip(quick_run):
+    out, _, _ = quick_run
+    cfg = apply_quick(load_config(None)[0])
+    manifest, base = load_clip_manifest(out / "render" / "clips" / "manifest.json")
+    got = {(c.condition, c.emotion, c.example) for c in manifest.clips}
+    want = {(cond, e, x) for cond in cfg.study.conditions for e in cfg.study.emotions for x in (1, 2)}
+    want |= {(r.condition, r.emotion, r.example) for r in cfg.study.refined_clips}
+    assert got == want  # 20 clips of experiment 1 and the 5 refined ones
+    for c in manifest.clips:
+        probe = subprocess.run(
+            ["ffprobe", "-v", "error", "-select_streams", "v:0", "-count_frames", "-show_entries",
+             "stream=width,height,nb_read_frames", "-of", "json", str(base / c.path)],
+            capture_output=True, text=True, check=True,
+        )  # fmt: skip
+        stream = json.loads(probe.stdout)["streams"][0]
+        assert (stream["width"], stream["height"]) == (cfg.render.width, cfg.render.height)
+        assert int(stream["nb_read_frames"]) == c.frames
+        assert abs(c.duration - cfg.render.seconds) < 0.1
+
+
+def test_mouth_and_jaw_come_from_mocap_in_every_clip(quick_run):
+    from stylize.formats import read_take
+
+    out, _, _ = quick_run
+    index = json.loads((out / "stylize" / "takes.json").read_text())
+    takes = {c["clip_id"]: read_take(out / "stylize" / c["take"]) for c in index["clips"]}
+    for c in index["clips"]:
+        source_example = int(c["polished_from"].rsplit("-", 1)[1]) if "polished_from" in c else c["example"]
+        mocap = takes[f"{c['emotion']}-mocap-{source_example}"]
+        take = takes[c["clip_id"]]
+        scale = take.fps / mocap.fps
+        for name in ("jawOpen", "mouthSmileLeft"):
+            frames = np.linspace(0, take[name].end, 9)
+            assert np.allclose(take[name].evaluate(frames), mocap[name].evaluate(frames / scale), atol=1e-9)
+        if c["condition"] not in ("mocap",):
+            # and the stylized channels are not the mocap's: far fewer keys
+            assert len(take["browDownLeft"]) < 0.5 * len(mocap["browDownLeft"]), c["clip_id"]
+
+
+def test_every_simulated_participant_answered_every_trial(quick_run):
+    from study.config import load_study_config
+    from study.design import expected_answers
+
+    out, _, _ = quick_run
+    proto = load_study_config(out / "study" / "protocol.toml")
+    files = sorted((out / "study" / "responses" / "data").glob("*.csv"))
+    cfg = apply_quick(load_config(None)[0])
+    exp1 = [f for f in files if "session-1" in f.name]
+    exp2 = [f for f in files if "session-2" in f.name]
+    assert len(exp1) == cfg.simulation.participants and len(exp2) == cfg.simulation.refined_participants
+    for f in files:
+        df = read_responses(f)
+        exp = df["experiment"].iloc[0]
+        assert len(df) == expected_answers(proto.study, exp)
+        assert not df.duplicated(["block", "trial", "repetition", "question"]).any()
+
+
+def test_tables_have_the_papers_layout_and_df(quick_run):
+    out, _, _ = quick_run
+    cfg = apply_quick(load_config(None)[0])
+    n1, n2 = cfg.simulation.participants, cfg.simulation.refined_participants
+    t1 = next((out / "analysis" / "unrefined").glob("table*.md")).read_text()
+    t2 = next((out / "analysis" / "refined").glob("table*.md")).read_text()
+    for head in ("Variable", "Effect", "F-test", "Post hoc"):
+        assert head in t1 and head in t2
+    # sex between, so the error df of a within effect with k levels is (k - 1)(N - 2)
+    assert f"F(4, {4 * (n1 - 2)})" in t1 or "no significant" in t1.lower()
+    assert f"F(6, {6 * (n2 - 2)})" in t2 or "no significant" in t2.lower()
+
+
+def test_second_run_with_nothing_changed_skips_every_stage_in_seconds(quick_run):
+    out, _, _ = quick_run
+    before = {s: (out / s / "stage.json").read_text() for s in STAGES}
+    t0 = time.time()
+    proc = _run(["run", "--quick", "--out", str(out), "--no-progress"], timeout=300)
+    seconds = time.time() - t0
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert _status(proc.stderr) == dict.fromkeys(STAGES, "skipped")
+    assert seconds < 30, seconds
+    assert before == {s: (out / s / "stage.json").read_text() for s in STAGES}
+
+
+def test_another_protocol_in_the_same_out_dir_is_refused(quick_run, tmp_path):
+    out, _, _ = quick_run
+    cfg = tmp_path / "other"
+    assert _run(["init", str(cfg)]).returncode == 0
+    toml = cfg / "protocol.toml"
+    toml.write_text(toml.read_text().replace('name = "ruhland2017-default"', 'name = "another"'))
+    proc = _run(["run", "--quick", "--config", str(toml), "--out", str(out), "--no-progress"], timeout=120)
+    assert proc.returncode == 2
+    assert "ruhland2017-default" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_kill_during_the_study_keeps_finished_stages_and_resumes(quick_run, tmp_path):
+    out, _, _ = quick_run
+    run = tmp_path / "run"
+    shutil.copytree(out, run)
+    for s in ("study", "analysis", "report"):  # as if the study had never finished
+        shutil.rmtree(run / s)
+    kept = {s: (run / s / "stage.json").read_text() for s in ("stylize", "render")}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "protocol", "run", "--quick", "--out", str(run), "-j", "2", "--no-progress"],
+        cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+    )  # fmt: skip
+    data = run / ".study.partial" / "responses" / "data"
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None:
+        if any(f.stat().st_size > 2000 for f in data.glob("*.csv")) if data.is_dir() else False:
+            break
+        time.sleep(0.2)
+    assert proc.poll() is None, "the run ended before it could be killed"
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert kept == {s: (run / s / "stage.json").read_text() for s in ("stylize", "render")}
+    assert not (run / "study").exists()
+    partial = sorted(data.glob("*.csv"))
+    assert partial  # the answers given before the kill are on disk
+
+    again = _run(["run", "--quick", "--out", str(run), "-j", "2", "--no-progress"], timeout=300)
+    assert again.returncode == 0, again.stderr[-2000:]
+    st = _status(again.stderr)
+    assert st["stylize"] == "skipped" and st["render"] == "skipped"
+    assert st["study"] == "resuming" and st["analysis"] == "running" and st["report"] == "running"
+    from study.config import load_study_config
+    from study.design import expected_answers
+
+    proto = load_study_config(run / "study" / "protocol.toml")
+    for f in sorted((run / "study" / "responses" / "data").glob("*.csv")):
+        df = read_responses(f)
+        assert len(df) == expected_answers(proto.study, df["experiment"].iloc[0])
+        assert not df.duplicated(["block", "trial", "repetition", "question"]).any()
+
+
+def test_report_is_self_contained_and_complete(quick_run):
+    out, _, _ = quick_run
+    html = (out / "report" / "index.html").read_text()
+    md = (out / "report" / "report.md").read_text()
+    for text in ("What was simulated", "Table 1", "Table 2", "Figure 2", "Figure 3", "Sphericity",
+                 "not polished by an animator", "Stimuli", "numpy"):  # fmt: skip
+        assert text in html, text
+        assert text in md, text
+    assert html.count("data:image/png;base64,") >= 6
+    assert '<img src="assets/' not in html and 'src="http' not in html
+    import re
+
+    for href in re.findall(r'href="([^"#]+)"', html):
+        assert (out / "report" / href).resolve().is_file(), href
+    for img in re.findall(r"\]\((assets/[^)]+)\)", md):
+        assert (out / "report" / img).is_file(), img
+
+
+@pytest.mark.skipif(shutil.which("chromium") is None, reason="chromium not installed")
+def test_report_renders_in_headless_chromium(quick_run, tmp_path):
+    from matplotlib.image import imread
+
+    out, _, _ = quick_run
+    shot = tmp_path / "report.png"
+    profile = tmp_path / "profile"
+    profile.mkdir()
+    subprocess.run(
+        ["chromium", "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync",
+         f"--user-data-dir={profile}", f"--screenshot={shot}", "--window-size=1200,3000",
+         (out / "report" / "index.html").as_uri()],
+        capture_output=True, text=True, timeout=120, check=False,
+    )  # fmt: skip
+    assert shot.is_file()
+    img = imread(shot)
+    assert img.shape[:2] == (3000, 1200)
+    gray = img[..., :3].mean(axis=2)
+    rows_with_ink = np.mean((gray < 0.6).any(axis=1))
+    assert rows_with_ink > 0.3  # text, tables and figures down the page, not a blank or error page
+    keep = os.environ.get("TOONFACE_KEEP_SCREENSHOT")
+    if keep:
+        shutil.copyfile(shot, keep)
