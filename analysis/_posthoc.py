@@ -37,7 +37,7 @@ class NewmanKeuls:
         Error term of the comparisons.
     means : DataFrame
         One row per level combination, columns the factors, ``mean``, ``n``
-        (participant means averaged), ``rank`` (1 = lowest), in ascending order.
+        (participant cell means averaged), ``rank`` (1 = lowest), in ascending order.
     pairs : DataFrame
         Every pair: ``a``, ``b`` (row labels into ``means``), ``diff`` (a - b,
         a the higher), ``se``, ``q``, ``step``, ``df``, ``p``, ``significant``
@@ -116,7 +116,10 @@ def effect_means(fit: AnovaFit, factors: Sequence[str]) -> pd.DataFrame:
 
     Each participant's mean over the other within factors is one value; a
     level combination's mean averages those values over the participants in
-    it (all participants, or those of the between group); ``n`` counts them.
+    it (all participants, or those of the between group).  ``n`` counts the
+    participant cell means behind it (participants x cells of the other
+    within factors), the n of Winer's standard error sqrt(MS_error / n), so
+    that for two means q^2 / 2 is the ANOVA's F.
     """
     cells = fit.cells
     wf = [f for f in factors if f in cells.within_levels]
@@ -130,6 +133,8 @@ def effect_means(fit: AnovaFit, factors: Sequence[str]) -> pd.DataFrame:
         per = y.mean(axis=1).rename("value").reset_index()
     per = per.join(cells.between[bf], on="_subject") if bf else per
     out = per.groupby(factors, sort=False)["value"].agg(mean="mean", n="size").reset_index()
+    # each participant's value averages the cells of the other within factors
+    out["n"] *= int(np.prod([len(lv) for f, lv in cells.within_levels.items() if f not in wf]))
     levels = {**cells.within_levels, **cells.between_levels}
     for f in factors:
         out[f] = pd.Categorical(out[f], categories=levels[f])
