@@ -17,10 +17,12 @@ Thresholds (``threshold``; None picks the method's default)
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from pathlib import Path
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -63,7 +65,7 @@ class Params:
 
     k: int = 3
     split: str = "salient"
-    scales: tuple[float, ...] = (0.8, 0.9, 1.0, 1.12, 1.25)
+    scales: tuple[float, ...] = (0.8, 1.0, 1.25)
     threshold: float | None = None
     search: str = "best"
     amplitude: str | None = None
@@ -75,7 +77,7 @@ class Params:
     couple: tuple[str, ...] = ()
     offset: str = "mean"
     alphabet: int = 5
-    paa: int = 8
+    paa: int = 4
     band: int = 4
     hmm_step: int = 2
     feature_frames: float = 6.0
@@ -176,7 +178,9 @@ def stylize_curve(
     )
     matches = []
     if segments and np.ptp(motion.p) > 0:
-        queries = make_queries(segments, fps, motion.n, params.scales)
+        # The HMM's path does its own time scaling: one query per segment.
+        scales = (1.0,) if method == "hmm" else params.scales
+        queries = make_queries(segments, fps, motion.n, scales)
         if method == "sax":
             short = min((q for q in queries), key=lambda q: q.m, default=None)
             if short is not None and params.paa > short.m:
@@ -290,3 +294,112 @@ def stylize(
         channels=channels,
     )
     return out, report
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:  # one line, exit 2, through run_cli
+        raise ToonfaceError(f"stylize: {message}")
+
+
+def _tolerance(text: str) -> float | None:
+    return None if text.lower() == "none" else float(text)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``toonface stylize`` argument parser (options are :class:`Params` fields)."""
+    d = Params()
+    ap = _Parser(
+        prog="toonface stylize",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    ap.add_argument("--take", required=True, help="the mocap take (any readable format)")
+    ap.add_argument(
+        "--database",
+        nargs="+",
+        metavar="FILE",
+        help="example takes (hand-keyed); default: the embedded example database",
+    )
+    ap.add_argument("--method", choices=METHODS, default="distance")
+    ap.add_argument("--out", required=True, help="the stylized take (format by extension)")
+    ap.add_argument("--report", help="write the report JSON here")
+    ap.add_argument("--plot", help="write a before/after PNG here")
+    ap.add_argument(
+        "--couple",
+        action="append",
+        default=[],
+        metavar="A,B[,C]",
+        help='channels that share key times (repeatable), or "auto" for left/right pairs',
+    )
+    g = ap.add_argument_group("matching")
+    g.add_argument("-k", type=int, default=d.k, help="minimum keys per example segment")
+    g.add_argument("--split", choices=("salient", "middle"), default=d.split)
+    g.add_argument("--scales", type=float, nargs="+", default=list(d.scales), help="Keogh ScalingFactors")
+    g.add_argument("--threshold", type=float, help="acceptance threshold (default: per method)")
+    g.add_argument("--search", choices=("best", "first"), default=d.search)
+    g.add_argument("--amplitude", choices=("keep", "fit"), help="default: keep (distance), fit (sax, hmm)")
+    g.add_argument(
+        "--gap-tolerance",
+        type=_tolerance,
+        default=d.gap_tolerance,
+        help="fraction of range a gap bridge may stray before a key is added, or none",
+    )
+    g.add_argument("--smooth-frames", type=int, default=d.smooth_frames)
+    g.add_argument("--emotion", help="use only examples of this emotion")
+    g.add_argument("--any-channel", action="store_true", help="match every example curve on every channel")
+    g.add_argument("--skip-short", action="store_true", help="skip example curves with fewer than k keys")
+    g.add_argument("--offset", choices=("mean", "start", "none"), default=d.offset, help="distance only")
+    g.add_argument("--alphabet", type=int, default=d.alphabet, help="SAX alphabet size (3..10)")
+    g.add_argument("--paa", "-w", type=int, default=d.paa, help="SAX PAA segments w")
+    g.add_argument("--band", type=int, default=d.band, help="HMM: largest jump per node")
+    g.add_argument("--hmm-step", type=int, default=d.hmm_step, help="HMM: motion frames per node")
+    g.add_argument("--feature-frames", type=float, default=d.feature_frames, help="HMM: h in phi")
+    g.add_argument("--lam", type=float, help="HMM: lambda (default: the paper's length ratio)")
+    return ap
+
+
+def main_stylize(argv: list[str] | None = None) -> int:
+    """``toonface stylize ...`` (``argv`` after the word ``stylize``)."""
+    from stylize import examples
+    from stylize.atomic import atomic_write
+    from stylize.formats import WRITE_EXTENSIONS, read_take, write_take
+
+    args = build_parser().parse_args(argv)
+    outs = [Path(args.out)] + [Path(x) for x in (args.report, args.plot) if x]
+    for o in outs:
+        if not (o.parent if str(o.parent) else Path(".")).is_dir():
+            raise ToonfaceError("output folder does not exist", path=o.parent)
+    if Path(args.out).suffix.lower() not in WRITE_EXTENSIONS:
+        raise ToonfaceError(f"cannot write this format (use {', '.join(WRITE_EXTENSIONS)})", path=args.out)
+    if args.plot and Path(args.plot).suffix.lower() != ".png":
+        raise ToonfaceError("--plot writes a PNG", path=args.plot)
+    params = {f.name: getattr(args, f.name) for f in dataclasses.fields(Params) if hasattr(args, f.name)}
+    params["couple"] = tuple(args.couple)
+    params["scales"] = tuple(args.scales)
+    Params(**params).validate()  # before reading anything
+    take = read_take(args.take)
+    if args.database:
+        database = Database([read_take(f) for f in args.database])
+        names = list(args.database)
+    else:
+        database = examples.load_database()
+        names = [examples.NAME]
+    out, report = stylize(take, database, args.method, take_name=args.take, database_names=names, **params)
+    write_take(out, args.out)
+    if args.report:
+        with atomic_write(args.report) as fh:
+            fh.write(report.to_json())
+    if args.plot:
+        from stylize.plot import plot_takes
+
+        plot_takes(
+            {"mocap": take, args.method: out},
+            args.plot,
+            title=f"{Path(args.take).name}: {args.method}, {report.total.reduction:.0%} fewer keys",
+        )
+    t = report.total
+    print(
+        f"{args.method}: {t.keys_in} -> {t.keys_out} keys ({t.reduction:.1%} fewer), rms {t.rms:.4g}, "
+        f"max dev {t.max_dev:.4g}, {t.matches} matches, {t.seconds:.2f} s -> {args.out}"
+    )
+    return 0

@@ -155,6 +155,42 @@ def sample_curve(curve: Curve, t: NDArray[np.float64]) -> NDArray[np.float64]:
     return out
 
 
+def curve_table(curve: Curve, per_frame: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Points (x, y) on the curve, about ``per_frame`` per frame, for ``np.interp``.
+
+    Each Bezier interval is sampled uniformly in its parameter u, where x(u)
+    and y(u) are plain cubics (no inversion of x(u) needed), after the same
+    handle correction as :meth:`Curve.evaluate`; linear intervals need their
+    ends only and constant ones a step.  x is non-decreasing.
+    """
+    kt, kv = curve.times, curve.values
+    n = len(curve)
+    if n < 2:
+        return kt.copy(), kv.copy()
+    interp = np.array([INTERPOLATIONS.index(k.interpolation) for k in curve.keys[:-1]])
+    d = np.diff(kt)
+    # samples per interval: constant 2 (a step), linear 1 (its start), Bezier ~per_frame per frame
+    count = np.where(interp == 2, np.maximum(1, np.ceil(d * per_frame)).astype(np.int64), 1 + (interp == 0))
+    seg = np.repeat(np.arange(n - 1), count)
+    first = np.concatenate([[0], np.cumsum(count)[:-1]])
+    u = (np.arange(seg.size) - first[seg]) / count[seg]
+    t0, t1, v0, v1, dd = kt[seg], kt[seg + 1], kv[seg], kv[seg + 1], d[seg]
+    w_out = np.array([k.out_weight for k in curve.keys])[seg]
+    w_in = np.array([k.in_weight for k in curve.keys])[seg + 1]
+    s_out = np.array([k.out_slope for k in curve.keys])[seg]
+    s_in = np.array([k.in_slope for k in curve.keys])[seg + 1]
+    a, b = w_out * dd, w_in * dd
+    total = a + b
+    fac = np.where(total > dd, dd / np.where(total > 0, total, 1.0), 1.0)
+    a, b = a * fac, b * fac
+    x = bezier_point(np.stack([t0, t0 + a, t1 - b, t1]), u)
+    y = bezier_point(np.stack([v0, v0 + s_out * a, v1 - s_in * b, v1]), u)
+    it = interp[seg]
+    x = np.where(it == 2, x, np.where(u > 0, np.nextafter(t1, t0), t0))
+    y = np.where(it == 2, y, v0)
+    return np.concatenate([x, kt[-1:]]), np.concatenate([y, kv[-1:]])
+
+
 def step_rms(curve: Curve, fps: float, motion_fps: float) -> float:
     """RMS of the curve's increments per motion frame (for the HMM's lambda)."""
     if len(curve) < 2:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import importlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,11 +24,12 @@ from scipy.signal import savgol_filter
 
 from stylize.errors import ToonfaceError
 from stylize.model import Curve
-from stylize.segmentation import ExampleSegment, sample_curve
+from stylize.segmentation import ExampleSegment, curve_table
 
 __all__ = ["MATCHERS", "Match", "MotionCurve", "Profile", "Query", "make_queries", "motion_curve"]
 
 RANGE_FLOOR = 1e-6
+TABLE_STEP = 1.0 / 16.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,7 +54,7 @@ class MotionCurve:
     def n(self) -> int:
         return int(self.p.size)
 
-    @property
+    @cached_property
     def range(self) -> float:
         """The channel's value range (floored), the scale of every threshold."""
         return max(float(np.ptp(self.p)), RANGE_FLOOR)
@@ -117,6 +119,11 @@ def make_queries(
 ) -> list[Query]:
     """Every segment at every uniform scale that fits in ``n_frames`` samples.
 
+    The samples are read from a table of points on the example curve about
+    ``TABLE_STEP`` motion frames apart (:func:`curve_table`, linear
+    interpolation; below 1e-4 of a blink's range), which is what makes a
+    large database cheap to query.
+
     Keogh's uniform scaling (the paper's ScalingFactor): a segment of
     ``q_length`` is compared at lengths ``ScalingFactor * q_length``.  We
     stretch the whole segment uniformly rather than only its middle part
@@ -131,15 +138,17 @@ def make_queries(
                 continue
             seen.add(span)
             plan.append((seg, span))
-    # Evaluate each parent example curve once, at the samples of all its queries.
+    # Evaluate each parent example curve once, on a table TABLE_STEP of a motion
+    # frame fine, and read every query's samples from it by linear interpolation.
     by_parent: dict[int, list[int]] = {}
     for i, (seg, _) in enumerate(plan):
         by_parent.setdefault(id(seg.parent), []).append(i)
     values: list[NDArray[np.float64] | None] = [None] * len(plan)
     for idx in by_parent.values():
-        seg0 = plan[idx[0]][0]
+        parent = plan[idx[0]][0].parent
+        grid, table = curve_table(parent, motion_fps / plan[idx[0]][0].fps / TABLE_STEP)
         times = [plan[i][0].sample_times(plan[i][1]) + plan[i][0].origin for i in idx]
-        flat = sample_curve(seg0.parent, np.concatenate(times))
+        flat = np.interp(np.concatenate(times), grid, table)
         cuts = np.cumsum([t.size for t in times])[:-1]
         for i, v in zip(idx, np.split(flat, cuts), strict=True):
             values[i] = v

@@ -56,28 +56,49 @@ def sliding_dots(p: NDArray[np.float64], qs: Sequence[NDArray[np.float64]]) -> l
     return out
 
 
-def sse_profile(
+def sse_profiles(
     p: NDArray[np.float64],
-    q: NDArray[np.float64],
-    dot: NDArray[np.float64],
-    csum: NDArray[np.float64],
-    csum2: NDArray[np.float64],
+    qs: Sequence[NDArray[np.float64]],
+    dots: Sequence[NDArray[np.float64]],
     offset: Offset,
-) -> NDArray[np.float64]:
-    """SSE of ``q`` against every window of ``p`` given the sliding dot product ``dot``."""
-    m = q.size
-    s1 = csum[m:] - csum[:-m]  # window sums
-    s2 = csum2[m:] - csum2[:-m]
+) -> list[NDArray[np.float64]]:
+    """SSE of each query against every window of ``p``, given the sliding dot products.
+
+    All queries at once on a padded (queries x starts) array: window sums by
+    cumulative sums, then ``||q||^2 + ||p_r||^2 - 2 q . p_r`` with the chosen
+    offset removed from both (module docstring).
+    """
+    n, b = p.size, len(qs)
+    if b == 0:
+        return []
+    m = np.array([q.size for q in qs])
+    r = np.arange(n)[None, :]
+    valid = r <= (n - m)[:, None]
+    end = np.where(valid, r + m[:, None], 0)
+    rr = np.where(valid, r, 0)
+    csum = np.concatenate([[0.0], np.cumsum(p)])
+    csum2 = np.concatenate([[0.0], np.cumsum(p * p)])
+    s1 = csum[end] - csum[rr]
+    s2 = csum2[end] - csum2[rr]
+    dot = np.zeros((b, n))
+    for i, d in enumerate(dots):
+        dot[i, : d.size] = d
+    qsum = np.array([q.sum() for q in qs])[:, None]
+    qsq = np.array([q @ q for q in qs])[:, None]
+    mm = m[:, None].astype(float)
     if offset == "none":
-        sse = q @ q + s2 - 2 * dot
+        sse = qsq + s2 - 2 * dot
     elif offset == "mean":
-        qc = q - q.mean()
-        sse = qc @ qc + (s2 - s1 * s1 / m) - 2 * (dot - q.mean() * s1)
+        qm = qsum / mm
+        sse = (qsq - qsum * qm) + (s2 - s1 * s1 / mm) - 2 * (dot - qm * s1)
     else:
-        a = q - q[0]
-        pr = p[: p.size - m + 1]
-        sse = a @ a + s2 - 2 * pr * s1 + m * pr * pr - 2 * (dot - q[0] * s1 - pr * a.sum())
-    return np.maximum(sse, 0.0)
+        q0 = np.array([q[0] for q in qs])[:, None]
+        asum = qsum - mm * q0
+        asq = qsq - 2 * q0 * qsum + mm * q0 * q0
+        pr = p[rr]
+        sse = asq + s2 - 2 * pr * s1 + mm * pr * pr - 2 * (dot - q0 * s1 - pr * asum)
+    sse = np.maximum(sse, 0.0)
+    return [sse[i, : n - m[i] + 1] for i in range(b)]
 
 
 def profiles(
@@ -100,12 +121,12 @@ def profiles(
     if offset not in OFFSETS:
         raise ToonfaceError(f"distance: unknown offset {offset!r} (use {', '.join(OFFSETS)})")
     p = motion.p
-    csum = np.concatenate([[0.0], np.cumsum(p)])
-    csum2 = np.concatenate([[0.0], np.cumsum(p * p)])
-    dots = sliding_dots(p, [qq.q for qq in queries])
+    qs = [qq.q for qq in queries]
     out = []
-    for qq, dot in zip(queries, dots, strict=True):
-        sse = sse_profile(p, qq.q, dot, csum, csum2, offset)
-        starts = np.arange(sse.size)
-        out.append(Profile(qq, starts, starts + qq.span, np.sqrt(sse / qq.m) / motion.range))
+    for b in range(0, len(qs), _BATCH):
+        chunk = qs[b : b + _BATCH]
+        sses = sse_profiles(p, chunk, sliding_dots(p, chunk), offset)
+        for qq, sse in zip(queries[b : b + _BATCH], sses, strict=True):
+            starts = np.arange(sse.size)
+            out.append(Profile(qq, starts, starts + qq.span, np.sqrt(sse / qq.m) / motion.range))
     return out

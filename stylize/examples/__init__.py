@@ -1,0 +1,58 @@
+"""The embedded example database: a stand-in for a studio's library of hand-keyed curves.
+
+``load_database()`` returns the two example takes shipped beside this module
+(``anger.json`` and ``happiness.json``: 30 s each at 30 fps, one minute in
+all, like the paper's commissioned database), on the ARKit channel names of
+a Live Link Face take.  They are made by the seeded generator
+:mod:`stylize.examples.generator` (``python -m stylize.examples`` rewrites
+them); its :func:`keyed_take` and :func:`performance_take` make held-out
+material with other seeds.  See README.md here: these are *not* an
+artist's keys.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from stylize.examples.generator import CHANNELS, EMOTIONS, keyed_take, performance_take
+from stylize.model import Database, Take
+
+__all__ = [
+    "CHANNELS",
+    "DATABASE_FILES",
+    "EMOTIONS",
+    "build_database",
+    "keyed_take",
+    "load_database",
+    "performance_take",
+]
+
+HERE = Path(__file__).resolve().parent
+SEED = 2017
+SECONDS = 30.0
+DATABASE_FILES: dict[str, Path] = {e: HERE / f"{e}.json" for e in EMOTIONS}
+NAME = "<embedded example database>"
+
+
+def build_database() -> list[Take]:
+    """Generate the embedded database's takes (what the shipped files hold)."""
+    return [keyed_take(e, SEED, SECONDS, fps=30) for e in EMOTIONS]
+
+
+def load_database() -> Database:
+    """The embedded example database (anger and happiness, 30 s each, ARKit channels)."""
+    from stylize.formats import read_take
+
+    return Database([read_take(DATABASE_FILES[e]) for e in EMOTIONS])
+
+
+def write_database() -> list[Path]:
+    """Regenerate the shipped files from the generator."""
+    from stylize.formats import write_take
+
+    out = []
+    for tk in build_database():
+        path = DATABASE_FILES[tk.meta["emotion"]]
+        write_take(tk, path)
+        out.append(path)
+    return out

@@ -1,0 +1,179 @@
+"""Third approach: HMM solved by the Viterbi algorithm (paper, "Third Approach").
+
+The example segment Q forms the chain: its nodes are ``n`` points of the
+segment, one every ``hmm_step`` motion frames; the states are the frames of
+the motion curve P.  With features
+
+    phi(x) = [x, h x', h^2 x'']           (paper's phi; h = ``feature_frames``
+                                           puts the derivatives on the value's scale)
+
+the emission cost is ``E(i, j) = ||phi(q(i)) - phi(p(j))||`` and the
+transition cost from state j at node i to state k at node i+1 is
+
+    T(i, j, k) = | |p(j) - p(k)| - lambda |q(i) - q(i+1)| |   for k > j, infinite otherwise
+
+with lambda the ratio of the motion and example curves' lengths (the
+paper's formula, per frame so that curves of different durations compare;
+``lam`` overrides it).  The most probable (least-cost) state sequence is a
+smooth, monotonic correspondence of example points to motion frames.
+
+Subsequence matching
+    ``I = [1, 0, ..., 0]`` pins the first node to the first state of the
+    window searched; every motion frame may begin a window, so the first
+    node's cost is its emission at every frame and the end state is free:
+    one Viterbi pass gives the best path ending at every frame, and
+    :mod:`stylize.coverage` picks among them.
+
+The band
+    Jumps ``k - j`` are limited to ``1..band`` (the example may run at up to
+    ``band / hmm_step`` times and down to ``1 / hmm_step`` of its own speed),
+    so a pass costs O(n * M * band) rather than O(n * M^2); it is exact when
+    ``band >= M - 1``.  Equal costs go to the longest jump (the earliest
+    previous state), as in the reference ``tests/naive/viterbi.py``.
+
+Threshold scale: path cost per node divided by the channel's range.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stylize.errors import ToonfaceError
+from stylize.matchers import MotionCurve, Profile, Query
+
+
+def node_indices(span: int, step: int) -> NDArray[np.int64]:
+    """Sample indices (0..span) of the chain nodes, about one every ``step`` frames, both ends in."""
+    n = max(2, int(np.ceil(span / step)) + 1)
+    return np.round(np.linspace(0, span, n)).astype(np.int64)
+
+
+def features(
+    x: NDArray[np.float64], dx: NDArray[np.float64], ddx: NDArray[np.float64], h: float
+) -> NDArray[np.float64]:
+    """phi = [x, h x', h^2 x''] stacked on the last axis."""
+    return np.stack([x, h * dx, h * h * ddx], axis=-1)
+
+
+def viterbi_batch(
+    phi_p: NDArray[np.float64],
+    p: NDArray[np.float64],
+    phi_q: list[NDArray[np.float64]],
+    q: list[NDArray[np.float64]],
+    lam: NDArray[np.float64],
+    band: int,
+):
+    """Min-cost Viterbi for several chains against one motion curve, band-limited.
+
+    Parameters
+    ----------
+    phi_p : (M, 3) motion features; p : (M,) motion values for the transition cost.
+    phi_q, q : per chain, (n_s, 3) node features and (n_s,) node values.
+    lam : (S,) lambda per chain.
+    band : largest jump k - j.
+
+    Returns
+    -------
+    cost : list of (M,) arrays, the best path cost ending at each frame (inf if none).
+    start : list of (M,) int arrays, the first state of that path.
+    back : callable ``back(s, end) -> states`` for chain ``s``.
+    """
+    m = p.size
+    S = len(q)
+    # Longest chains first: the chains still running at node i are a prefix.
+    order = np.argsort([-len(x) for x in q], kind="stable")
+    lens = np.array([len(q[s]) for s in order])
+    pq = [phi_q[s] for s in order]
+    qv = [q[s] for s in order]
+    lam_o = lam[order]
+    jumps = [np.abs(p[d:] - p[:-d]) for d in range(1, min(band, m - 1) + 1)]
+    cost = np.stack([np.linalg.norm(phi_p - pq[s][0], axis=1) for s in range(S)])
+    start = np.tile(np.arange(m), (S, 1))
+    backs: list[NDArray[np.int16]] = []
+    cost_out: list[NDArray[np.float64]] = [np.empty(0)] * S
+    start_out: list[NDArray[np.int64]] = [np.empty(0, dtype=np.int64)] * S
+    active = S
+    for i in range(1, int(lens[0])):
+        while lens[active - 1] <= i:  # chains that ended at node i - 1
+            active -= 1
+            cost_out[active], start_out[active] = cost[active], start[active]
+        cost, start = cost[:active], start[:active]
+        dq = lam_o[:active] * np.array([abs(qv[s][i] - qv[s][i - 1]) for s in range(active)])
+        best = np.full((active, m), np.inf)
+        arg = np.zeros((active, m), dtype=np.int16)
+        for d in range(len(jumps), 0, -1):  # longest jump first: it keeps ties
+            cand = cost[:, :-d] + np.abs(jumps[d - 1][None, :] - dq[:, None])
+            better = cand < best[:, d:]
+            best[:, d:] = np.where(better, cand, best[:, d:])
+            arg[:, d:] = np.where(better, d, arg[:, d:])
+        emis = np.stack([np.linalg.norm(phi_p - pq[s][i], axis=1) for s in range(active)])
+        cost = best + emis
+        src = np.clip(np.arange(m)[None, :] - arg, 0, m - 1)
+        start = np.take_along_axis(start, src, axis=1)
+        backs.append(arg)
+    for r in range(active):
+        cost_out[r], start_out[r] = cost[r], start[r]
+
+    inv = np.empty(S, dtype=np.int64)
+    inv[order] = np.arange(S)
+
+    def back(s: int, end: int) -> NDArray[np.int64]:
+        r = int(inv[s])
+        n = int(lens[r])
+        states = np.empty(n, dtype=np.int64)
+        states[-1] = end
+        for i in range(n - 1, 0, -1):
+            states[i - 1] = states[i] - int(backs[i - 1][r, states[i]])
+        return states
+
+    return [cost_out[inv[s]] for s in range(S)], [start_out[inv[s]] for s in range(S)], back
+
+
+def profiles(
+    motion: MotionCurve,
+    queries: Sequence[Query],
+    *,
+    band: int = 4,
+    hmm_step: int = 2,
+    feature_frames: float = 6.0,
+    lam: float | None = None,
+    **_: object,
+) -> list[Profile]:
+    """Viterbi profiles: for every query and end frame, the best path's cost per node / range.
+
+    Only the scale-1 query of each segment is needed (the path does the
+    scaling); others are matched too if given.
+    """
+    if band < 1 or hmm_step < 1:
+        raise ToonfaceError(f"HMM: band ({band}) and hmm_step ({hmm_step}) must be at least 1")
+    if not queries:
+        return []
+    h = float(feature_frames)
+    phi_p = features(motion.smooth, motion.slope, motion.curvature, h)
+    p_step = float(np.sqrt(np.mean(np.diff(motion.smooth) ** 2)))
+    nodes, phi_q, qv, lams = [], [], [], []
+    for qq in queries:
+        idx = node_indices(qq.span, hmm_step)
+        d1 = np.gradient(qq.q)
+        d2 = np.gradient(d1)
+        nodes.append(idx)
+        phi_q.append(features(qq.q, d1, d2, h)[idx])
+        qv.append(qq.q[idx])
+        qs = qq.segment.curve_step_rms
+        lams.append(lam if lam is not None else (p_step / qs if qs > 0 and p_step > 0 else 1.0))
+    cost, start, back = viterbi_batch(phi_p, motion.smooth, phi_q, qv, np.array(lams), band)
+    out = []
+    ends = np.arange(motion.n)
+    for s, qq in enumerate(queries):
+        n = len(nodes[s])
+        dist = cost[s] / n / motion.range
+        tau = qq.segment.sample_times(qq.span)[nodes[s]]
+
+        def path(end: int, s: int = s, tau: NDArray[np.float64] = tau):
+            return tau, back(s, int(end)).astype(float)
+
+        out.append(Profile(qq, start[s].astype(np.int64), ends, dist, None, path))
+    return out

@@ -1,0 +1,162 @@
+"""Second approach: SAX, symbolic aggregate approximation (paper, "Second Approach"; Lin et al. 2003).
+
+Both the query q (an example segment, stretched by each ScalingFactor) and
+every window of the motion curve of the same length n (the sliding window
+for unequal lengths) are z-normalised, reduced by PAA to ``w`` means and
+mapped to symbols of an alphabet of ``a`` (3..10) letters through the
+breakpoints that cut N(0, 1) into ``a`` equiprobable areas.  Words are
+compared with the SAX lookup table ``dist(r, c) = 0 if |r - c| <= 1 else
+beta_{max(r,c)-1} - beta_{min(r,c)}`` and
+
+    MINDIST(Q', P') = sqrt(n / w) * sqrt(sum_i dist(q'_i, p'_i)^2)      (paper, eq. for min dist)
+
+Threshold and ranking (the scale is per sample: distance / sqrt(n))
+    MINDIST lower-bounds the Euclidean distance of the z-normalised curves,
+    so a window whose ``MINDIST / sqrt(n)`` exceeds ``threshold`` cannot be
+    within the threshold and its exact distance is never computed; that is
+    where SAX saves work.  The rest get the exact z-normalised distance,
+    which ranks them and must itself be within ``threshold`` (SAX words alone
+    are too coarse to rank: words differing by at most one letter per cell
+    all have MINDIST 0, and long segments of the wrong shape would be
+    accepted first).  Equal distances go to the smaller MINDIST.
+
+Flat curves
+    A window (or query) whose standard deviation is below ``FLAT`` times the
+    channel's range is not normalised (its z-normalisation is all zeros),
+    so that a hold matches a hold and not amplified tracker noise.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from functools import lru_cache
+
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+from numpy.typing import NDArray
+from scipy.stats import norm
+
+from stylize.errors import ToonfaceError
+from stylize.matchers import MotionCurve, Profile, Query
+
+FLAT = 0.01
+
+
+@lru_cache(maxsize=16)
+def breakpoints(alphabet: int) -> NDArray[np.float64]:
+    """The ``a - 1`` Gaussian breakpoints beta_1..beta_{a-1} (normal quantiles i/a)."""
+    if not 3 <= alphabet <= 10:
+        raise ToonfaceError(f"SAX alphabet must have 3..10 symbols, got {alphabet}")
+    return norm.ppf(np.arange(1, alphabet) / alphabet)
+
+
+@lru_cache(maxsize=16)
+def sax_table(alphabet: int) -> NDArray[np.float64]:
+    """The SAX symbol distance lookup table (a x a)."""
+    b = breakpoints(alphabet)
+    r, c = np.meshgrid(np.arange(alphabet), np.arange(alphabet), indexing="ij")
+    hi, lo = np.maximum(r, c), np.minimum(r, c)
+    return np.where(np.abs(r - c) <= 1, 0.0, b[np.clip(hi - 1, 0, None)] - b[np.clip(lo, None, alphabet - 2)])
+
+
+def znorm(x: NDArray[np.float64], flat: float) -> NDArray[np.float64]:
+    """Zero mean, unit (population) standard deviation; zeros if std < ``flat``."""
+    sd = float(np.std(x))
+    return np.zeros_like(x) if sd < flat else (x - x.mean()) / sd
+
+
+def paa(x: NDArray[np.float64], w: int) -> NDArray[np.float64]:
+    """Piecewise aggregate approximation: ``w`` means of equal (fractional) length."""
+    n = x.size
+    c = np.concatenate([[0.0], np.cumsum(x)])
+    edges = np.arange(w + 1) * (n / w)
+    return np.diff(_cum_at(c, x, edges)) * (w / n)
+
+
+def _cum_at(c: NDArray[np.float64], x: NDArray[np.float64], pos: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Integral of the step function x over [0, pos) from its cumulative sum c."""
+    j = np.minimum(np.floor(pos).astype(np.int64), x.size - 1)
+    return c[j] + (pos - j) * x[j]
+
+
+def sax_word(x: NDArray[np.float64], w: int, alphabet: int, flat: float) -> NDArray[np.int64]:
+    """The SAX word (symbols 0..a-1) of a series: z-normalise, PAA, discretise."""
+    return np.searchsorted(breakpoints(alphabet), paa(znorm(x, flat), w), side="right")
+
+
+def window_words(p: NDArray[np.float64], m: int, w: int, alphabet: int, flat: float) -> NDArray[np.int64]:
+    """SAX words of every length-``m`` window of ``p`` (shape (n - m + 1, w)), vectorised."""
+    n = p.size
+    nwin = n - m + 1
+    c = np.concatenate([[0.0], np.cumsum(p)])
+    c2 = np.concatenate([[0.0], np.cumsum(p * p)])
+    r = np.arange(nwin)
+    mean = (c[r + m] - c[r]) / m
+    sd = np.sqrt(np.maximum((c2[r + m] - c2[r]) / m - mean * mean, 0.0))
+    edges = r[:, None] + np.arange(w + 1)[None, :] * (m / w)
+    cells = np.diff(_cum_at(c, p, edges), axis=1) * (w / m)
+    flat_win = sd < flat
+    z = (cells - mean[:, None]) / np.where(flat_win, 1.0, sd)[:, None]
+    z[flat_win] = 0.0
+    return np.searchsorted(breakpoints(alphabet), z, side="right")
+
+
+def mindist(
+    word_q: NDArray[np.int64], words: NDArray[np.int64], n: int, alphabet: int
+) -> NDArray[np.float64]:
+    """MINDIST of one word against many (paper, eq. for min dist)."""
+    w = word_q.size
+    d = sax_table(alphabet)[word_q[None, :], words]
+    return np.sqrt(n / w) * np.sqrt(np.sum(d * d, axis=1))
+
+
+def profiles(
+    motion: MotionCurve,
+    queries: Sequence[Query],
+    *,
+    alphabet: int = 5,
+    paa: int = 4,
+    threshold: float = 0.45,
+    **_: object,
+) -> list[Profile]:
+    """SAX profiles of every query (module docstring).
+
+    Returns
+    -------
+    list of Profile
+        ``dist`` = exact z-normalised Euclidean distance / sqrt(n) where
+        both it and ``MINDIST / sqrt(n)`` are within ``threshold`` (else
+        inf), ``tiebreak`` = ``MINDIST / sqrt(n)``.
+    """
+    breakpoints(alphabet)  # validates
+    p = motion.p
+    flat = FLAT * motion.range
+    words_cache: dict[int, NDArray[np.int64]] = {}
+    view_cache: dict[int, tuple] = {}
+    out = []
+    for qq in queries:
+        m = qq.m
+        if paa > m:
+            raise ToonfaceError(f"SAX: w={paa} PAA segments is more than the {m} samples of a segment")
+        if m not in words_cache:
+            words_cache[m] = window_words(p, m, paa, alphabet, flat)
+        md = mindist(sax_word(qq.q, paa, alphabet, flat), words_cache[m], m, alphabet) / np.sqrt(m)
+        dist = np.full(md.size, np.inf)
+        cand = np.flatnonzero(md <= threshold)
+        if cand.size:  # exact distance only where the lower bound lets a window through
+            if m not in view_cache:
+                win = sliding_window_view(p, m)
+                mu = win.mean(axis=1)
+                sd = win.std(axis=1)
+                view_cache[m] = (win, mu, sd)
+            win, mu, sd = view_cache[m]
+            zq = znorm(qq.q, flat)
+            wc = win[cand]
+            fl = sd[cand] < flat
+            zw = (wc - mu[cand, None]) / np.where(fl, 1.0, sd[cand])[:, None]
+            zw[fl] = 0.0
+            ed = np.sqrt(np.sum((zw - zq[None, :]) ** 2, axis=1) / m)
+            dist[cand] = np.where(ed <= threshold, ed, np.inf)
+        starts = np.arange(md.size)
+        out.append(Profile(qq, starts, starts + qq.span, dist, md))
+    return out
