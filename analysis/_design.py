@@ -202,7 +202,14 @@ def cell_means(
     subjects = [s for s, k in zip(subjects_all, keep, strict=True) if k]
     btab = btab.loc[subjects]
     if not subjects:
-        raise ToonfaceError(f"no participant has data in every cell of {within}", path=source)
+        cells = list(itertools.product(*within_levels.values()))
+        have = (~np.isnan(means)).sum(axis=0)
+        worst = [dict(zip(within, cells[i], strict=True)) for i in np.argsort(have)[:3]]
+        raise ToonfaceError(
+            f"no participant has data in every cell of {within}; emptiest cells {worst} "
+            "(filter the rows, e.g. --where experiment=unrefined)",
+            path=source,
+        )
     for f, lv in between_levels.items():
         left = [x for x in lv if x in set(btab[f])]
         if len(left) < 2:

@@ -1,0 +1,232 @@
+"""Tables 1-2, figures and the `toonface analyze` CLI on simulated responses of the paper's design."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from matplotlib.image import imread
+
+from analysis.cli import main
+from analysis.figures import keyframe_counts, keyframe_figure, rating_figures
+from analysis.simulate import simulate_responses
+from analysis.tables import format_f_test, make_tables
+from data_schema.analysis import AnovaDocument, PosthocDocument, schemas
+from stylize.errors import ToonfaceError, run_cli
+
+PAPER_DF = {"condition": "F(4, 64)", "emotion": "F(1, 16)", "sex": "F(1, 16)"}
+
+
+def _psych_ds(df: pd.DataFrame, folder: Path) -> Path:
+    (folder / "data").mkdir(parents=True)
+    (folder / "dataset_description.json").write_text(json.dumps({"name": "simulated", "@type": "Dataset"}))
+    for (pid, exp), rows in df.groupby(["participant", "experiment"]):
+        rows.to_csv(
+            folder / "data" / f"study-toonface_subject-{pid}_session-{1 + (exp == 'refined')}_data.csv",
+            index=False,
+        )
+    return folder
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory) -> Path:
+    return _psych_ds(simulate_responses(seed=21, refined=14), tmp_path_factory.mktemp("resp") / "ds")
+
+
+@pytest.fixture(scope="module")
+def study_csv(tmp_path_factory) -> Path:
+    """The same study as one CSV (one schema validation instead of one per participant)."""
+    path = tmp_path_factory.mktemp("csv") / "responses.csv"
+    simulate_responses(seed=21, refined=14).to_csv(path, index=False)
+    return path
+
+
+@pytest.fixture(scope="module")
+def table1(study, tmp_path_factory):
+    out = tmp_path_factory.mktemp("t1")
+    assert run_cli(main, ["tables", str(study), "--experiment", "unrefined", "--out", str(out)]) == 0
+    return out
+
+
+def test_f_test_formatting_reproduces_the_paper():
+    assert format_f_test(4, 64, 36.633, 1e-12) == "F(4, 64) = 36.633, p ≈ 0"
+    assert format_f_test(1, 16, 8.434, 0.0103) == "F(1, 16) = 8.434, p = 0.0103"
+    assert format_f_test(4, 64, 4.109, 0.005) == "F(4, 64) = 4.109, p = 0.005"
+    assert format_f_test(4, 64, 6.166, 0.0003) == "F(4, 64) = 6.166, p = 0.0003"
+    assert format_f_test(4, 64, 2.916, 0.028) == "F(4, 64) = 2.916, p = 0.028"
+    assert format_f_test(6, 72, 5.7226, 0.00007) == "F(6, 72) = 5.723, p = 0.00007"
+    assert format_f_test(2.913, 46.61, 12.8, 0.2) == "F(2.91, 46.61) = 12.800, p = 0.2"
+
+
+def test_table1_has_the_papers_layout(table1):
+    rows = list(csv.DictReader((table1 / "table1.csv").open()))
+    assert rows, "no significant effect at all in the simulated study"
+    variables = ["Expressiveness", "Appeal", "Cartooniness", "Expression of the message"]
+    assert [v for v in dict.fromkeys(r["Variable"] for r in rows)] == [
+        v for v in variables if v in {r["Variable"] for r in rows}
+    ]
+    for r in rows:
+        factors = r["effect"].split(":")
+        want = "F(4, 64)" if "condition" in factors else "F(1, 16)"
+        assert r["F-test"].startswith(want + " = "), r
+        assert r["Post hoc analysis"].endswith(".")
+    # every significant effect of the ANOVA JSON is a row, and nothing else
+    for q in ("expressive", "appealing", "cartoony", "message"):
+        doc = AnovaDocument.model_validate(json.loads((table1 / f"anova_{q}.json").read_text()))
+        sig = {frozenset(e.factors) for e in doc.effects if e.p < 0.05}
+        assert sig == {frozenset(r["effect"].split(":")) for r in rows if r["question"] == q}
+        assert doc.design["n_participants"] == 18
+    md = (table1 / "table1.md").read_text()
+    assert "| Variable | Effect | F-test | Post hoc analysis |" in md
+    assert "Animation type and emotion" in md
+    tex = (table1 / "table1.tex").read_text()
+    assert "\\begin{tabular}" in tex and "$F(4, 64)" in tex
+
+
+def test_post_hoc_json_and_sentence_agree(table1):
+    rows = list(csv.DictReader((table1 / "table1.csv").open()))
+    r = next(r for r in rows if r["effect"] == "condition")
+    ph = PosthocDocument.model_validate(
+        json.loads((table1 / f"posthoc_{r['question']}_condition.json").read_text())
+    )
+    best = max(ph.means, key=lambda m: m.mean)
+    names = {"artist": "Artist-created", "mocap": "Motion-capture", "hmm": "HMM"}
+    assert r["Post hoc analysis"].startswith(names.get(best.levels["condition"], ""))
+    assert ph.error.df == 64 and len(ph.pairs) == 10
+
+
+def test_table2_joins_the_refined_ratings(study_csv, tmp_path):
+    res = make_tables(study_csv, "refined", tmp_path)
+    assert set(res["n_participants"].values()) == {14}
+    for r in res["rows"]:
+        factors = r["effect"].split(":")
+        want = "F(6, 72)" if "condition" in factors else "F(1, 12)"
+        assert r["F-test"].startswith(want), r
+    doc = json.loads((tmp_path / "anova_expressive.json").read_text())
+    assert {e["effect"]: e["df1"] for e in doc["effects"]}["condition"] == 6
+    assert (tmp_path / "table2.md").is_file()
+
+
+def test_corrected_reporting_uses_greenhouse_geisser(study_csv, tmp_path):
+    res = make_tables(study_csv, "unrefined", tmp_path, corrected=True)
+    sph = {(s["question"], s["effect"]): s for s in res["sphericity"]}
+    for r in res["rows"]:
+        if "condition" in r["effect"].split(":"):
+            s = sph[(r["question"], r["effect"])]
+            assert r["df1"] == pytest.approx(4 * s["eps_gg"]) and r["p"] == s["p_gg"]
+    assert all(isinstance(s["correction_changes_decision"], bool) for s in res["sphericity"])
+
+
+def test_bad_responses_exit_2_without_output(study, tmp_path, capsys):
+    df = simulate_responses(seed=2)
+    df.loc[5, "rating"] = 9
+    bad = tmp_path / "bad.csv"
+    df.to_csv(bad, index=False)
+    out = tmp_path / "out"
+    assert run_cli(main, ["tables", str(bad), "--experiment", "unrefined", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "rating" in err[0] and "bad.csv" in err[0]
+    assert not list(out.glob("table1*"))
+    df = simulate_responses(seed=2).drop(columns=["emotion"])
+    df.to_csv(bad, index=False)
+    assert run_cli(main, ["tables", str(bad), "--experiment", "unrefined", "--out", str(out)]) == 2
+    assert "lacks columns" in capsys.readouterr().err
+    with pytest.raises(ToonfaceError, match="experiment-2"):
+        make_tables(study / "data" / "study-toonface_subject-P01_session-1_data.csv", "refined", tmp_path)
+
+
+def test_anova_and_posthoc_commands(tmp_path, capsys):
+    df = simulate_responses(seed=8)
+    data = tmp_path / "long.csv"
+    df.to_csv(data, index=False)
+    design = [
+        "--dv",
+        "rating",
+        "--subject",
+        "participant",
+        "--within",
+        "condition,emotion",
+        "--between",
+        "sex",
+    ]
+    assert run_cli(main, ["anova", str(data), *design, "--where", "question=appeal", "--json"]) == 0
+    doc = AnovaDocument.model_validate(json.loads(capsys.readouterr().out))
+    assert [e.effect for e in doc.effects][:3] == ["sex", "condition", "sex:condition"]
+    assert doc.dropped_participants == []
+    out = tmp_path / "ph.json"
+    assert (
+        run_cli(
+            main,
+            [
+                "posthoc",
+                str(data),
+                *design,
+                "--where",
+                "question=appealing",
+                "--effect",
+                "condition:emotion",
+                "--out",
+                str(out),
+            ],
+        )
+        == 0
+    )
+    ph = PosthocDocument.model_validate(json.loads(out.read_text()))
+    assert len(ph.means) == 10 and len(ph.pairs) == 45 and ph.error.df == 64
+    assert run_cli(main, ["posthoc", str(data), *design, "--effect", "age"]) == 2
+    assert run_cli(main, ["anova", str(data), *design, "--where", "question=none"]) == 2
+
+
+def test_committed_json_schemas_match_the_models():
+    here = Path(__file__).resolve().parents[1] / "data_schema"
+    for name, schema in schemas().items():
+        assert json.loads((here / name).read_text()) == schema, (
+            f"regenerate {name}: python -m data_schema.analysis"
+        )
+
+
+def test_rating_figures(study_csv, tmp_path):
+    files = rating_figures(study_csv, "unrefined", tmp_path)
+    assert len(files) == 8 and {f.suffix for f in files} == {".png", ".svg"}
+    img = imread(files[0])
+    assert img.shape[1] > 800 and img.std() > 0.05  # a real picture, not a blank canvas
+    assert "<svg" in files[1].read_text()[:400]
+
+
+def test_keyframe_figure(tmp_path):
+    paths = []
+    for i, (m, k) in enumerate([("distance", 40), ("sax", 52), ("hmm", 46), ("distance", 44)]):
+        p = tmp_path / f"r{i}.json"
+        total = {
+            "keys_in": 480 + 2 * (i % 2),
+            "keys_out": k,
+            "reduction": 0.9,
+            "rms": 0.0,
+            "max_dev": 0.0,
+            "matches": 1,
+            "seconds": 0.1,
+        }
+        p.write_text(
+            json.dumps(
+                {
+                    "schema": "toonface.report/1",
+                    "method": m,
+                    "take": f"t{i % 2}",
+                    "total": total,
+                    "channels": {},
+                }
+            )
+        )
+        paths.append(p)
+    counts = keyframe_counts(paths).set_index("method")["mean"]
+    assert counts["distance"] == 42 and counts["mocap"] == 481 and counts.index[0] == "mocap"
+    png = keyframe_figure(paths, tmp_path / "fig3.png")
+    assert png.with_suffix(".svg").is_file() and imread(png).std() > 0.05
+    (tmp_path / "bad.json").write_text('{"schema": "other"}')
+    with pytest.raises(ToonfaceError, match=r"bad\.json"):
+        keyframe_counts([tmp_path / "bad.json"])
+    assert np.isfinite(counts).all()
