@@ -111,3 +111,12 @@ def test_from_samples_is_dense_linear_and_sample_reproduces():
     frames, s = c.sample(fps=60, source_fps=30)
     assert frames.size == 79
     np.testing.assert_allclose(s[::2], v, atol=1e-12)
+
+
+def test_slope_is_the_derivative_of_evaluate():
+    c = rich_curve()
+    t = np.concatenate([np.linspace(0.31, 30.71, 97), [3.0, 11.0, 19.0, 27.5]])  # no key times
+    h = 1e-6
+    numeric = (c.evaluate(t + h) - c.evaluate(t - h)) / (2 * h)
+    np.testing.assert_allclose(c.slope(t), numeric, atol=1e-5)
+    assert c.slope(-1.0) == 0.0 and c.slope(40.0) == 0.0 and c.slope(22.0) == 0.0

@@ -6,6 +6,8 @@ extension           read      write  module
 ``.json``           yes       yes    :mod:`.canonical` (or :mod:`.lottie`, by content)
 ``.csv``            yes       no     :mod:`.livelink` (Live Link Face / ARKit)
 ``.anim``           yes       yes    :mod:`.maya` (Maya animImportExport 1.1)
+``.gltf``/``.glb``  yes       yes    :mod:`.gltf`, :mod:`.gltf_write` (glTF 2.0 animation)
+``.vrma``           yes       yes    as ``.glb`` (VRM animation)
 ==================  ========  =====  ==========================================
 
 :func:`read_take` and :func:`write_take` are the two calls other stages use;
@@ -28,10 +30,15 @@ __all__ = ["READ_EXTENSIONS", "WRITE_EXTENSIONS", "read_take", "write_take"]
 _READERS: dict[str, tuple[str, str]] = {
     ".csv": ("stylize.formats.livelink", "read_livelink"),
     ".anim": ("stylize.formats.maya", "read_anim"),
+    ".gltf": ("stylize.formats.gltf", "read_gltf"),
+    ".glb": ("stylize.formats.gltf", "read_gltf"),
+    ".vrma": ("stylize.formats.gltf", "read_gltf"),
 }
 _WRITERS: dict[str, tuple[str, str]] = {
     ".json": ("stylize.formats.canonical", "write_canonical"),
     ".anim": ("stylize.formats.maya", "write_anim"),
+    ".gltf": ("stylize.formats.gltf_write", "write_gltf"),
+    ".glb": ("stylize.formats.gltf_write", "write_gltf"),
 }
 READ_EXTENSIONS: tuple[str, ...] = (".json", *_READERS)
 WRITE_EXTENSIONS: tuple[str, ...] = tuple(_WRITERS)
