@@ -27,6 +27,7 @@ class RenderSettings:
     width: int = 640
     height: int = 480
     samples: int = 16
+    fps: float | None = None
 
 
 def reset_scene() -> bpy.types.Scene:
