@@ -95,4 +95,6 @@ def read_responses(path: str | Path) -> pd.DataFrame:
     missing = [c for c in RESPONSE_COLUMNS if c not in df.columns]
     if missing:
         raise ToonfaceError(f"response table lacks columns {missing}", path=path)
+    if df.empty:  # a session that has not answered yet: header only, nothing to check per row
+        return df
     return validate_responses(df, path)

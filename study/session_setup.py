@@ -34,14 +34,17 @@ def default_session(experiment: Experiment) -> int:
     return 1 if experiment == "unrefined" else 2
 
 
-def counterbalanced_group(dataset: Path, config: StudyConfig, session: int) -> int:
-    """Next group in rotation: 1 + (sessions already in the dataset) mod (number of groups)."""
+def counterbalanced_group(dataset: Path, config: StudyConfig, session: int, own: Path | None = None) -> int:
+    """Next group in rotation: 1 + (other sessions already in the dataset) mod (number of groups).
+
+    ``own`` (the participant's own, still empty, session file) is not counted, so a
+    session resumed before its first answer keeps the group it started with.
+    """
     folder = dataset / "data"
-    n = (
-        len(list(folder.glob(f"study-{config.name}_subject-*_session-{session}_data.csv")))
-        if folder.is_dir()
-        else 0
+    files = (
+        folder.glob(f"study-{config.name}_subject-*_session-{session}_data.csv") if folder.is_dir() else []
     )
+    n = sum(1 for f in files if own is None or f.resolve() != own.resolve())
     return 1 + n % len(config.emotion_order)
 
 
@@ -91,7 +94,7 @@ def prepare_session(
     path = response_path(out, config.name, participant, session)
     if group is None:
         group = existing_group(path) if resume and path.exists() else None
-        group = group or counterbalanced_group(out, config, session)
+        group = group or counterbalanced_group(out, config, session, own=path)
     schedule = build_schedule(config, clips, participant, group, experiment)
     store = ResponseStore(out, config.name, participant, session, resume=resume)
     fields = dict(
