@@ -33,6 +33,7 @@ _READERS: dict[str, tuple[str, str]] = {
     ".gltf": ("stylize.formats.gltf", "read_gltf"),
     ".glb": ("stylize.formats.gltf", "read_gltf"),
     ".vrma": ("stylize.formats.gltf", "read_gltf"),
+    "_lottie": ("stylize.formats.lottie", "read_lottie"),
 }
 _WRITERS: dict[str, tuple[str, str]] = {
     ".json": ("stylize.formats.canonical", "write_canonical"),
@@ -40,7 +41,7 @@ _WRITERS: dict[str, tuple[str, str]] = {
     ".gltf": ("stylize.formats.gltf_write", "write_gltf"),
     ".glb": ("stylize.formats.gltf_write", "write_gltf"),
 }
-READ_EXTENSIONS: tuple[str, ...] = (".json", *_READERS)
+READ_EXTENSIONS: tuple[str, ...] = (".json", *(e for e in _READERS if not e.startswith("_")))
 WRITE_EXTENSIONS: tuple[str, ...] = tuple(_WRITERS)
 
 
@@ -55,7 +56,7 @@ def _read_json(path: Path, **kw: Any) -> Take:
     obj = canonical.load_json(path)
     if canonical.is_canonical(obj):
         return canonical.take_from_json(obj, path)
-    if isinstance(obj, dict) and "layers" in obj and "fr" in obj and "_lottie" in _READERS:
+    if isinstance(obj, dict) and "layers" in obj and "fr" in obj:
         return _function(_READERS["_lottie"])(path, data=obj, **kw)
     raise ToonfaceError(
         'JSON is neither a toonface take ("format": "toonface-take") nor a Lottie animation', path=path
