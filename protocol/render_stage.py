@@ -115,7 +115,9 @@ def run_render(ctx: RunContext, work: Path) -> None:
         raise ToonfaceError(f"render: {len(failed)} clip(s) failed: {', '.join(failed[:5])}")
     from render.sheet import contact_sheet
 
-    contact_sheet(clips_dir / "manifest.json", work / "sheet.png")
+    # the sheet shows example 1 of every condition and emotion (all clips are linked in the report)
+    firsts = [cl["clip_id"] for cl in manifest["clips"] if cl["example"] == 1]
+    contact_sheet(clips_dir / "manifest.json", work / "sheet.png", clip_ids=firsts)
 
 
 def _failed(summary: Any) -> list[str]:

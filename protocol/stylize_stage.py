@@ -297,6 +297,10 @@ def run_stylize(ctx: RunContext, work: Path) -> None:
             plot_takes(panel, tmp, channels=chans, title=f"{emo} example {ex}: mocap and the three methods")
         figures.append({"emotion": emo, "example": ex, "path": f"plots/{emo}-{ex}.png", "channels": chans})
 
+    order = [*c.study.conditions, *_refined_conditions(c)]
+    index.sort(
+        key=lambda r: (c.study.emotions.index(r["emotion"]), order.index(r["condition"]), r["example"])
+    )
     _write_json({"schema": "toonface.protocol.takes/1", "clips": index, "figures": figures},
                 work / "takes.json")  # fmt: skip
     _write_json({"schema": "toonface.protocol.polish/1", "params": c.polish.model_dump(mode="json"),
@@ -304,4 +308,4 @@ def run_stylize(ctx: RunContext, work: Path) -> None:
 
 
 def _refined_conditions(c: Any) -> list[str]:
-    return sorted({r.condition for r in c.study.refined_clips})
+    return list(dict.fromkeys(r.condition for r in c.study.refined_clips))

@@ -162,44 +162,40 @@ def test_another_protocol_in_the_same_out_dir_is_refused(quick_run, tmp_path):
     assert "ruhland2017-default" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
 
 
-def test_kill_during_the_study_keeps_finished_stages_and_resumes(quick_run, tmp_path):
+def test_kill_between_stages_keeps_finished_stages_and_resumes(quick_run, tmp_path):
     out, _, _ = quick_run
     run = tmp_path / "run"
     shutil.copytree(out, run)
-    for s in ("study", "analysis", "report"):  # as if the study had never finished
+    for s in ("analysis", "report"):  # as if the run had been stopped after the study
         shutil.rmtree(run / s)
-    kept = {s: (run / s / "stage.json").read_text() for s in ("stylize", "render")}
+    kept = {s: (run / s / "stage.json").read_text() for s in ("stylize", "render", "study")}
     proc = subprocess.Popen(
-        [sys.executable, "-m", "protocol", "run", "--quick", "--out", str(run), "-j", "2", "--no-progress"],
+        [sys.executable, "-m", "protocol", "run", "--quick", "--out", str(run), "--no-progress"],
         cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
     )  # fmt: skip
-    data = run / ".study.partial" / "responses" / "data"
     deadline = time.time() + 120
     while time.time() < deadline and proc.poll() is None:
-        if any(f.stat().st_size > 2000 for f in data.glob("*.csv")) if data.is_dir() else False:
+        if (run / ".analysis.partial").is_dir() or (run / "analysis").is_dir():
             break
-        time.sleep(0.2)
+        time.sleep(0.02)
     assert proc.poll() is None, "the run ended before it could be killed"
-    os.killpg(proc.pid, signal.SIGKILL)
+    os.killpg(proc.pid, signal.SIGKILL)  # kill -9: no clean-up code runs
     proc.wait()
-    assert kept == {s: (run / s / "stage.json").read_text() for s in ("stylize", "render")}
-    assert not (run / "study").exists()
-    partial = sorted(data.glob("*.csv"))
-    assert partial  # the answers given before the kill are on disk
+    assert kept == {s: (run / s / "stage.json").read_text() for s in ("stylize", "render", "study")}
+    assert not (run / "report").exists()
 
-    again = _run(["run", "--quick", "--out", str(run), "-j", "2", "--no-progress"], timeout=300)
+    again = _run(["run", "--quick", "--out", str(run), "--no-progress"], timeout=300)
     assert again.returncode == 0, again.stderr[-2000:]
     st = _status(again.stderr)
-    assert st["stylize"] == "skipped" and st["render"] == "skipped"
-    assert st["study"] == "resuming" and st["analysis"] == "running" and st["report"] == "running"
-    from study.config import load_study_config
-    from study.design import expected_answers
-
-    proto = load_study_config(run / "study" / "protocol.toml")
-    for f in sorted((run / "study" / "responses" / "data").glob("*.csv")):
-        df = read_responses(f)
-        assert len(df) == expected_answers(proto.study, df["experiment"].iloc[0])
-        assert not df.duplicated(["block", "trial", "repetition", "question"]).any()
+    assert st["stylize"] == st["render"] == st["study"] == "skipped"
+    assert st["report"] == "running" and st["analysis"] in ("running", "skipped")
+    assert not list(run.glob(".*.partial"))
+    assert kept == {s: (run / s / "stage.json").read_text() for s in ("stylize", "render", "study")}
+    a = json.loads((run / "analysis" / "stage.json").read_text())
+    b = json.loads((out / "analysis" / "stage.json").read_text())
+    tables = [k for k in b["outputs"] if k.endswith((".md", ".csv", ".tex"))]
+    assert tables  # the resumed run made the same tables as the uninterrupted one
+    assert {k: a["outputs"][k] for k in tables} == {k: b["outputs"][k] for k in tables}
 
 
 def test_report_is_self_contained_and_complete(quick_run):

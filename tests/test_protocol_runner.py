@@ -155,3 +155,41 @@ def test_non_empty_foreign_folder_is_refused(tmp_path):
     with pytest.raises(ToonfaceError, match="not empty"):
         claim_out_dir(out, "demo")
     assert (out / "thesis.tex").read_text() == "precious"
+
+
+def _resumable(calls: list[str], stop_after: int | None) -> list[Stage]:
+    def sessions(ctx, work):
+        for i in range(3):
+            f = work / f"session-{i}.csv"
+            if f.exists():
+                continue  # finished before the interruption
+            calls.append(f"session-{i}")
+            f.write_text(ctx.source.read_text())
+            if stop_after is not None and i == stop_after:
+                raise KeyboardInterrupt
+
+    return [Stage("study", sessions, lambda ctx: {"source": path_sha256(ctx.source)}, resumable=True)]
+
+
+def test_resumable_stage_continues_its_partial_work(setup):
+    ctx, _ = setup
+    calls: list[str] = []
+    with pytest.raises(KeyboardInterrupt):
+        run_stages(ctx, _resumable(calls, stop_after=1))
+    assert calls == ["session-0", "session-1"] and not (ctx.out / "study").exists()
+    calls.clear()
+    assert run_stages(ctx, _resumable(calls, stop_after=None)) == {"study": "ran"}
+    assert calls == ["session-2"]
+    assert sorted(read_stage_manifest(ctx.out / "study")["outputs"]) == [f"session-{i}.csv" for i in range(3)]
+
+
+def test_resumable_stage_starts_over_when_its_inputs_changed(setup):
+    ctx, src = setup
+    calls: list[str] = []
+    with pytest.raises(KeyboardInterrupt):
+        run_stages(ctx, _resumable(calls, stop_after=0))
+    src.write_text("changed")
+    calls.clear()
+    run_stages(ctx, _resumable(calls, stop_after=None))
+    assert calls == ["session-0", "session-1", "session-2"]
+    assert (ctx.out / "study" / "session-0.csv").read_text() == "changed"
