@@ -163,7 +163,7 @@ def cell_means(
             )
 
     groups = df.groupby(subject, sort=False)
-    subjects_all = list(groups.groups)
+    subjects_all = list(pd.unique(df[subject]))
     if between:
         nb = groups[between].nunique()
         two = nb[(nb > 1).any(axis=1)]
@@ -176,20 +176,19 @@ def cell_means(
     else:
         btab = pd.DataFrame(index=pd.Index(subjects_all, name=subject))
 
-    if within:
-        keys = [subject, *within]
-        agg = df.groupby(keys, sort=False)[dv].agg(["mean", "size"])
-        cells = list(itertools.product(*within_levels.values()))
-        idx = pd.MultiIndex.from_tuples(
-            [(s, *c) for s in subjects_all for c in cells], names=[subject, *within]
-        )
-        agg = agg.reindex(idx)
-        means = agg["mean"].to_numpy().reshape(len(subjects_all), len(cells))
-        counts = agg["size"].fillna(0).to_numpy().reshape(len(subjects_all), len(cells))
-    else:
-        agg = groups[dv].agg(["mean", "size"]).reindex(subjects_all)
-        means = agg["mean"].to_numpy()[:, None]
-        counts = agg["size"].to_numpy()[:, None]
+    # one pass of bincount over (participant, cell) codes: linear in the number of answers
+    subj_code = pd.Categorical(df[subject], categories=subjects_all).codes.astype(np.int64)
+    cell_code = np.zeros(len(df), dtype=np.int64)
+    n_cells = 1
+    for f, lv in within_levels.items():
+        cell_code = cell_code * len(lv) + pd.Categorical(df[f], categories=lv).codes
+        n_cells *= len(lv)
+    flat = subj_code * n_cells + cell_code
+    size = len(subjects_all) * n_cells
+    counts = np.bincount(flat, minlength=size).reshape(len(subjects_all), n_cells)
+    sums = np.bincount(flat, weights=df[dv].to_numpy(dtype=float), minlength=size)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        means = np.where(counts > 0, sums.reshape(counts.shape) / np.maximum(counts, 1), np.nan)
     empty = np.isnan(means).any(axis=1)
     dropped = [s for s, e in zip(subjects_all, empty, strict=True) if e]
     if dropped:

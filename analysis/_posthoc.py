@@ -20,7 +20,7 @@ import pandas as pd
 
 from analysis._anova import AnovaFit, fit_mixed_anova
 from analysis._design import cell_means
-from analysis._ptukey import studentized_range_isf, studentized_range_sf
+from analysis._ptukey import studentized_range_sf
 from stylize.errors import ToonfaceError
 
 
@@ -201,7 +201,7 @@ def compare_means(
         sel = step == s
         p[sel] = studentized_range_sf(q[sel], int(s), df)
     pairs = pd.DataFrame({"a": j, "b": i, "diff": diff, "se": se, "q": q, "step": step, "df": df, "p": p})
-    pairs["significant"] = _stepwise(pairs, len(m), alpha, df)
+    pairs["significant"] = _stepwise(pairs, len(m), alpha)
     pairs = pairs.sort_values(["step", "a", "b"], ascending=[False, False, True]).reset_index(drop=True)
     return NewmanKeuls(
         effect=":".join(factors),
@@ -214,7 +214,7 @@ def compare_means(
     )
 
 
-def _stepwise(pairs: pd.DataFrame, k: int, alpha: float, df: float) -> np.ndarray:
+def _stepwise(pairs: pd.DataFrame, k: int, alpha: float) -> np.ndarray:
     """Newman-Keuls decisions: a pair differs only if its q exceeds the critical value
     for its step and every range that contains it also differs (Keuls 1952)."""
     sig = np.zeros(len(pairs), dtype=bool)
@@ -227,8 +227,8 @@ def _stepwise(pairs: pd.DataFrame, k: int, alpha: float, df: float) -> np.ndarra
             outer = [(a, b) for a, b in ((lo - 1, hi), (lo, hi + 1)) if 0 <= a and b < k]
             if any(not sig[lookup[o]] for o in outer):
                 continue
-            step = int(pairs.at[idx, "step"])
-            sig[idx] = pairs.at[idx, "q"] > studentized_range_isf(alpha, step, df)
+            # p < alpha is q > the critical value of the pair's step (the tail is monotone)
+            sig[idx] = pairs.at[idx, "p"] < alpha
     return sig
 
 

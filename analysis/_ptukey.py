@@ -9,9 +9,12 @@ double integral
 
 (S = sqrt(chi2_df / df); Hartley 1942, Copenhaver & Holland 1988) is done by
 Gauss-Legendre panels, in log s over the chi quantiles 1e-15..1-1e-15 and in
-z over [-8.5, 8.5], for all q at once.  The nodes are cached per (k, df) and
-critical values per (k, df, alpha).  Agreement with R's ``ptukey`` is tested
-to 1e-9 absolute.
+z over [-8.5, 8.5], for all q at once.  The inner integral 1 - W(w) is
+tabulated once per k (step 0.004, up to the w beyond which it is below
+1e-17) and read through a cubic spline; the s nodes are cached per df,
+critical values per (k, df, alpha).  Agreement with scipy's exact
+``studentized_range`` is tested to 1e-9 absolute (R's ``ptukey`` is itself
+only good to about 1e-6).
 """
 
 from __future__ import annotations
@@ -20,9 +23,15 @@ from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import optimize, special, stats
+from scipy import interpolate, optimize, special, stats
 
 _Z_PANELS, _S_PANELS, _NODES = 12, 10, 24
+_W_STEP = 0.004
+
+
+def _w_max(k: int) -> float:
+    """A w beyond which P(range of k normals > w) < 1e-17 (Bonferroni over the k(k-1)/2 pairs)."""
+    return float(np.sqrt(2.0) * stats.norm.isf(1e-17 / (k * (k - 1)))) + 0.5
 
 
 @lru_cache(maxsize=8)
@@ -58,6 +67,20 @@ def _range_sf(w: np.ndarray, k: int) -> np.ndarray:
     return np.clip(k * (val @ phi), 0.0, 1.0)
 
 
+@lru_cache(maxsize=64)
+def _range_sf_spline(k: int) -> interpolate.CubicSpline:
+    w = np.arange(0.0, _w_max(k) + _W_STEP / 2, _W_STEP)
+    vals = np.concatenate([_range_sf(w[i : i + 2000], k) for i in range(0, w.size, 2000)])
+    return interpolate.CubicSpline(w, vals)
+
+
+def _range_sf_fast(w: np.ndarray, k: int) -> np.ndarray:
+    spline = _range_sf_spline(k)
+    top = float(spline.x[-1])
+    out = spline(np.clip(w, 0.0, top))
+    return np.where(w >= top, 0.0, np.clip(out, 0.0, 1.0))
+
+
 def studentized_range_sf(q: ArrayLike, k: int, df: float) -> np.ndarray:
     """P(Q_{k,df} > q), the p value of a Newman-Keuls or Tukey comparison.
 
@@ -80,10 +103,7 @@ def studentized_range_sf(q: ArrayLike, k: int, df: float) -> np.ndarray:
         return _range_sf(q, k)
     s, ws = _s_nodes(float(df))
     flat = q.reshape(-1)
-    out = np.empty(flat.shape)
-    for i in range(0, flat.size, 64):  # bounded memory
-        chunk = flat[i : i + 64]
-        out[i : i + 64] = _range_sf(chunk[:, None] * s[None, :], k) @ ws
+    out = _range_sf_fast(flat[:, None] * s[None, :], k) @ ws
     return np.clip(out, 0.0, 1.0).reshape(q.shape)
 
 

@@ -92,11 +92,37 @@ def test_repeated_measures_error_term_and_means():
     )
     expect = per.mean().groupby("condition").mean()
     for row in r.means.itertuples():
-        assert row.mean == pytest.approx(expect[row.condition], rel=1e-12) and row.n == 18
+        assert row.mean == pytest.approx(expect[row.condition], rel=1e-12) and row.n == 18 * 2
     mixed = newman_keuls(
         d, "rating", "participant", ["condition", "emotion"], ["sex"], effect="sex:condition"
     )
-    assert set(mixed.means.n) == {7, 11}
+    assert set(mixed.means.n) == {7 * 2, 11 * 2}
     assert mixed.error_ms == t.loc["sex:condition", "ms_error"]
     js = mixed.to_dict()
     assert js["error"] == {"ms": mixed.error_ms, "df": 64.0} and len(js["pairs"]) == 45
+
+
+def test_two_means_reproduce_the_anova_f_test():
+    # for two levels the studentized range test is the F test: q^2 / 2 = F and the same p
+    # (with equal groups: with unequal ones type 3 tests unweighted means, post hoc the observed ones)
+    d = simulate_responses(n_female=9, n_male=9, seed=6)
+    d = d[d.question == "message"]
+    from analysis import mixed_anova
+
+    t = mixed_anova(d, "rating", "participant", ["condition", "emotion"], ["sex"]).set_index("effect")
+    for effect in ("emotion", "sex"):
+        r = newman_keuls(d, "rating", "participant", ["condition", "emotion"], ["sex"], effect=effect)
+        pair = r.pairs.iloc[0]
+        assert pair.q**2 / 2 == pytest.approx(t.loc[effect, "F"], rel=1e-10)
+        assert pair.p == pytest.approx(t.loc[effect, "p"], rel=1e-6, abs=1e-12)
+
+
+def test_docstring_examples_run():
+    import doctest
+
+    import analysis._anova
+    import analysis._posthoc
+
+    for mod in (analysis._anova, analysis._posthoc):
+        res = doctest.testmod(mod, verbose=False)
+        assert res.attempted > 0 and res.failed == 0, mod.__name__

@@ -7,7 +7,15 @@ as not different (Keuls 1952; Winer 1991, sec. 3.10).
 
 from __future__ import annotations
 
+from functools import cache
+
 from scipy.stats import studentized_range
+
+
+@cache
+def critical_value(step, df, alpha):
+    """The table entry q(alpha; step, df)."""
+    return studentized_range.ppf(1 - alpha, step, df)
 
 
 def naive_newman_keuls(means, ns, ms_error, df, alpha=0.05):
@@ -25,7 +33,7 @@ def naive_newman_keuls(means, ns, ms_error, df, alpha=0.05):
             q = abs(means[b] - means[a]) / se
             p = studentized_range.sf(q, step, df)
             tested = (lo, hi) not in blocked
-            sig = tested and q > studentized_range.ppf(1 - alpha, step, df)
+            sig = tested and q > critical_value(step, df, alpha)
             if not sig:
                 for x in range(lo, hi + 1):
                     for y in range(x + 1, hi + 1):
