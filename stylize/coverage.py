@@ -13,7 +13,10 @@ segment first):
    paper's argmin r*), ``search="first"`` the earliest one (the paper's
    "first below a threshold", a faster, looser search);
 3. the span is marked covered and the pass continues until the curve is
-   covered or the dictionary is exhausted.
+   covered or the dictionary is exhausted.  Segments longer than the longest
+   uncovered run cannot match any more and are not compared at all
+   (``stylize.pipeline`` feeds the dictionary in chunks), which is what keeps
+   the cost of a large dictionary down.
 
 What no segment covers is closed by :func:`stylize.warping.bridge_gap`.
 """
@@ -29,6 +32,72 @@ from stylize.errors import ToonfaceError
 from stylize.matchers import Match, Profile
 
 Search = Literal["best", "first"]
+
+
+class Coverage:
+    """The greedy pass's state: which edges (sample i to i+1) are covered so far."""
+
+    def __init__(self, n_samples: int, *, threshold: float, search: Search = "best") -> None:
+        if search not in ("best", "first"):
+            raise ToonfaceError(f"unknown search {search!r} (use best or first)")
+        self.n = n_samples
+        self.threshold = threshold
+        self.search = search
+        self.used = np.zeros(max(n_samples - 1, 0), dtype=np.int64)
+        self.cs = np.zeros(n_samples, dtype=np.int64)
+        self.matches: list[Match] = []
+
+    @property
+    def done(self) -> bool:
+        return bool(self.used.all())
+
+    def largest_gap(self) -> int:
+        """Length in frames of the longest uncovered run (what a new match can span at most)."""
+        free = np.concatenate([[0], (self.used == 0).astype(np.int64), [0]])
+        d = np.diff(free)
+        starts, ends = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
+        return int((ends - starts).max()) if starts.size else 0
+
+    def offer(self, profiles: Sequence[Profile]) -> None:
+        """Consider the profiles in order (consecutive ones of one segment form a group)."""
+        i = 0
+        while i < len(profiles) and not self.done:
+            seg = profiles[i].query.segment
+            group = []
+            while i < len(profiles) and profiles[i].query.segment is seg:
+                group.append(profiles[i])
+                i += 1
+            self._offer_group(group)
+
+    def _offer_group(self, group: list[Profile]) -> None:
+        cs, threshold = self.cs, self.threshold
+        best: tuple[float, float, float] | None = None
+        pick: tuple[Profile, int] | None = None
+        for pr in group:
+            ok = (cs[pr.ends] - cs[pr.starts] == 0) & (pr.dist <= threshold)
+            idx = np.flatnonzero(ok)
+            if idx.size == 0:
+                continue
+            tb = pr.tiebreak[idx] if pr.tiebreak is not None else np.zeros(idx.size)
+            if self.search == "best":
+                o = np.lexsort((pr.starts[idx], tb, pr.dist[idx]))[0]
+                key = (float(pr.dist[idx[o]]), float(tb[o]), float(pr.starts[idx[o]]))
+            else:
+                o = np.lexsort((tb, pr.dist[idx], pr.starts[idx]))[0]
+                key = (float(pr.starts[idx[o]]), float(pr.dist[idx[o]]), float(tb[o]))
+            if best is None or key < best:
+                best, pick = key, (pr, int(idx[o]))
+        if pick is None:
+            return
+        pr, j = pick
+        s, e = int(pr.starts[j]), int(pr.ends[j])
+        self.used[s:e] = 1
+        self.cs[1:] = np.cumsum(self.used)
+        tau, frames = pr.time_map(j)
+        self.matches.append(Match(pr.query.segment, s, e, pr.query.scale, float(pr.dist[j]), tau, frames))
+
+    def result(self) -> list[Match]:
+        return sorted(self.matches, key=lambda m: m.start)
 
 
 def cover(
@@ -52,42 +121,6 @@ def cover(
     list of Match
         Sorted by start sample.
     """
-    if search not in ("best", "first"):
-        raise ToonfaceError(f"unknown search {search!r} (use best or first)")
-    used = np.zeros(max(n_samples - 1, 0), dtype=np.int64)  # edge i joins samples i and i+1
-    cs = np.zeros(n_samples, dtype=np.int64)
-    matches: list[Match] = []
-    i = 0
-    while i < len(profiles) and not used.all():
-        seg = profiles[i].query.segment
-        group = []
-        while i < len(profiles) and profiles[i].query.segment is seg:
-            group.append(profiles[i])
-            i += 1
-        best: tuple[float, float, float] | None = None
-        pick: tuple[Profile, int] | None = None
-        for pr in group:
-            ok = (cs[pr.ends] - cs[pr.starts] == 0) & (pr.dist <= threshold)
-            idx = np.flatnonzero(ok)
-            if idx.size == 0:
-                continue
-            tb = pr.tiebreak[idx] if pr.tiebreak is not None else np.zeros(idx.size)
-            if search == "best":
-                j = idx[np.lexsort((tb, pr.dist[idx]))[0]]
-                key = (float(pr.dist[j]), float(tb[np.searchsorted(idx, j)]), float(pr.starts[j]))
-            else:
-                order = np.lexsort((tb, pr.dist[idx], pr.starts[idx]))
-                j = idx[order[0]]
-                key = (float(pr.starts[j]), float(pr.dist[j]), float(tb[order[0]]))
-            if best is None or key < best:
-                best, pick = key, (pr, int(j))
-        if pick is None:
-            continue
-        pr, j = pick
-        s, e = int(pr.starts[j]), int(pr.ends[j])
-        used[s:e] = 1
-        cs[1:] = np.cumsum(used)
-        tau, frames = pr.time_map(j)
-        matches.append(Match(seg, s, e, pr.query.scale, float(pr.dist[j]), tau, frames))
-    matches.sort(key=lambda m: m.start)
-    return matches
+    cov = Coverage(n_samples, threshold=threshold, search=search)
+    cov.offer(profiles)
+    return cov.result()

@@ -28,14 +28,15 @@ import numpy as np
 
 from data_schema.report import Report, ReportFigures
 from stylize.couple import couple, parse_groups
-from stylize.coverage import cover
+from stylize.coverage import Coverage
 from stylize.errors import ToonfaceError
 from stylize.matchers import MATCHERS, make_queries, motion_curve
 from stylize.model import Curve, Database, Take
-from stylize.segmentation import segment_dictionary
+from stylize.segmentation import ExampleSegment, segment_dictionary
 from stylize.warping import assemble
 
 METHODS = ("distance", "sax", "hmm")
+CHUNK = 24  # segments compared per round of the greedy coverage
 DEFAULT_THRESHOLD = {"distance": 0.06, "sax": 0.45, "hmm": 0.12}
 DEFAULT_AMPLITUDE = {"distance": "keep", "sax": "fit", "hmm": "fit"}
 
@@ -161,6 +162,16 @@ def _figures(before: list[Curve], after: list[Curve], matches: int, seconds: flo
     )
 
 
+def _check_paa(segments: list[ExampleSegment], fps: float, scale: float, paa: int) -> None:
+    sg = min(segments, key=lambda sg: sg.span_frames(fps, scale))
+    m = sg.span_frames(fps, scale) + 1
+    if paa > m:
+        raise ToonfaceError(
+            f"parameter paa={paa}: w is larger than segment {sg.first}..{sg.last} of example curve "
+            f"{sg.channel!r} of {sg.source} ({m} samples at scale {scale:g}); lower paa or raise k"
+        )
+
+
 def stylize_curve(
     curve: Curve, fps: float, database: Database, method: str, params: Params, path: str = ""
 ) -> tuple[Curve, int]:
@@ -177,20 +188,25 @@ def stylize_curve(
         skip_short=params.skip_short,
     )
     matches = []
+    # The HMM's path does its own time scaling: one query per segment.
+    scales = (1.0,) if method == "hmm" else params.scales
+    if method == "sax" and segments:
+        _check_paa(segments, fps, min(scales), params.paa)
     if segments and np.ptp(motion.p) > 0:
-        # The HMM's path does its own time scaling: one query per segment.
-        scales = (1.0,) if method == "hmm" else params.scales
-        queries = make_queries(segments, fps, motion.n, scales)
-        if method == "sax":
-            short = min((q for q in queries), key=lambda q: q.m, default=None)
-            if short is not None and params.paa > short.m:
-                raise ToonfaceError(
-                    f"parameter paa={params.paa}: w is larger than segment {short.segment.first}.."
-                    f"{short.segment.last} of example curve {short.segment.channel!r} ({short.m} samples);"
-                    " lower paa or raise k"
-                )
-        profs = MATCHERS[method](motion, queries, **params.as_dict())
-        matches = cover(motion.n, profs, threshold=float(params.threshold), search=params.search)
+        cov = Coverage(motion.n, threshold=float(params.threshold), search=params.search)
+        matcher = MATCHERS[method]
+        kw = params.as_dict()
+        tables: dict = {}
+        for c0 in range(0, len(segments), CHUNK):
+            gap = cov.largest_gap()
+            if gap < 2:
+                break
+            # Only segments that can still fit somewhere are compared (longest first).
+            chunk = [sg for sg in segments[c0 : c0 + CHUNK] if sg.span_frames(fps, min(scales)) <= gap]
+            queries = make_queries(chunk, fps, gap + 1, scales, tables)
+            if queries:
+                cov.offer(matcher(motion, queries, **kw))
+        matches = cov.result()
     out = assemble(
         motion,
         matches,

@@ -115,14 +115,18 @@ class Query:
 
 
 def make_queries(
-    segments: Sequence[ExampleSegment], motion_fps: float, n_frames: int, scales: Sequence[float] = (1.0,)
+    segments: Sequence[ExampleSegment],
+    motion_fps: float,
+    n_frames: int,
+    scales: Sequence[float] = (1.0,),
+    tables: dict | None = None,
 ) -> list[Query]:
     """Every segment at every uniform scale that fits in ``n_frames`` samples.
 
     The samples are read from a table of points on the example curve about
     ``TABLE_STEP`` motion frames apart (:func:`curve_table`, linear
     interpolation; below 1e-4 of a blink's range), which is what makes a
-    large database cheap to query.
+    large database cheap to query.  ``tables`` (a dict) caches them across calls.
 
     Keogh's uniform scaling (the paper's ScalingFactor): a segment of
     ``q_length`` is compared at lengths ``ScalingFactor * q_length``.  We
@@ -146,7 +150,14 @@ def make_queries(
     values: list[NDArray[np.float64] | None] = [None] * len(plan)
     for idx in by_parent.values():
         parent = plan[idx[0]][0].parent
-        grid, table = curve_table(parent, motion_fps / plan[idx[0]][0].fps / TABLE_STEP)
+        key = (id(parent), motion_fps)
+        if tables is None or key not in tables:
+            made = (parent, *curve_table(parent, motion_fps / plan[idx[0]][0].fps / TABLE_STEP))
+            if tables is not None:
+                tables[key] = made
+        else:
+            made = tables[key]
+        _, grid, table = made
         times = [plan[i][0].sample_times(plan[i][1]) + plan[i][0].origin for i in idx]
         flat = np.interp(np.concatenate(times), grid, table)
         cuts = np.cumsum([t.size for t in times])[:-1]

@@ -86,32 +86,44 @@ def viterbi_batch(
     # Longest chains first: the chains still running at node i are a prefix.
     order = np.argsort([-len(x) for x in q], kind="stable")
     lens = np.array([len(q[s]) for s in order])
-    pq = [phi_q[s] for s in order]
-    qv = [q[s] for s in order]
-    lam_o = lam[order]
-    jumps = [np.abs(p[d:] - p[:-d]) for d in range(1, min(band, m - 1) + 1)]
-    cost = np.stack([np.linalg.norm(phi_p - pq[s][0], axis=1) for s in range(S)])
+    nmax = int(lens[0])
+    PQ = np.zeros((S, nmax, 3))
+    DQ = np.zeros((S, nmax))
+    for r, s in enumerate(order):
+        PQ[r, : lens[r]] = phi_q[s]
+        DQ[r, 1 : lens[r]] = lam[s] * np.abs(np.diff(q[s]))
+    P0, P1, P2 = (phi_p[:, c][None, :] for c in range(3))
+
+    def emission(i: int, a: int) -> NDArray[np.float64]:
+        # ||phi_q(i) - phi_p(j)|| for the a running chains and every frame j
+        e = (P0 - PQ[:a, i, 0, None]) ** 2
+        e += (P1 - PQ[:a, i, 1, None]) ** 2
+        e += (P2 - PQ[:a, i, 2, None]) ** 2
+        return np.sqrt(e)
+
+    jumps = [np.abs(p[d:] - p[:-d])[None, :] for d in range(1, min(band, m - 1) + 1)]
+    cost = emission(0, S)
     start = np.tile(np.arange(m), (S, 1))
     backs: list[NDArray[np.int16]] = []
     cost_out: list[NDArray[np.float64]] = [np.empty(0)] * S
     start_out: list[NDArray[np.int64]] = [np.empty(0, dtype=np.int64)] * S
     active = S
-    for i in range(1, int(lens[0])):
+    for i in range(1, nmax):
         while lens[active - 1] <= i:  # chains that ended at node i - 1
             active -= 1
             cost_out[active], start_out[active] = cost[active], start[active]
         cost, start = cost[:active], start[:active]
-        dq = lam_o[:active] * np.array([abs(qv[s][i] - qv[s][i - 1]) for s in range(active)])
+        dq = DQ[:active, i, None]
         best = np.full((active, m), np.inf)
         arg = np.zeros((active, m), dtype=np.int16)
         for d in range(len(jumps), 0, -1):  # longest jump first: it keeps ties
-            cand = cost[:, :-d] + np.abs(jumps[d - 1][None, :] - dq[:, None])
+            cand = np.abs(jumps[d - 1] - dq)
+            cand += cost[:, :-d]
             better = cand < best[:, d:]
-            best[:, d:] = np.where(better, cand, best[:, d:])
-            arg[:, d:] = np.where(better, d, arg[:, d:])
-        emis = np.stack([np.linalg.norm(phi_p - pq[s][i], axis=1) for s in range(active)])
-        cost = best + emis
-        src = np.clip(np.arange(m)[None, :] - arg, 0, m - 1)
+            np.copyto(best[:, d:], cand, where=better)
+            arg[:, d:][better] = d
+        cost = best + emission(i, active)
+        src = np.arange(m)[None, :] - arg
         start = np.take_along_axis(start, src, axis=1)
         backs.append(arg)
     for r in range(active):
