@@ -136,40 +136,50 @@ class _View:
 
 
 def condition_sentence(nk: NewmanKeuls, question: str, fixed: dict[str, object], subject: str) -> str:
-    """Describe the animation types' ranking (within fixed levels of the other factors)."""
+    """Describe the animation types' ranking (within fixed levels of the other factors).
+
+    The sentence follows the paper's post hoc prose: which animation type(s)
+    were rated highest, that they did not differ from each other and
+    differed from all others (with the p bound), then how the others
+    compare: similar, only one or two pairs differing (with their p), or
+    which were rated lowest.
+    """
     v = _View(nk, fixed)
     others = [f for f in nk.factors if f not in fixed]
     top = v.top_group()
     rest = [x for x in v.labels[::-1] if x not in top]
     names = [_label(nk, x, others) for x in top]
     out = f"{subject}{_join(names)} animations were rated {ADJECTIVES.get(question, 'highest')}"
+    inner = [(a, b) for i, a in enumerate(top) for b in top[i + 1 :]]
+    if inner:
+        out += f" and did not differ ({p_lower(min(v.p(a, b) for a, b in inner))})"
     if not rest:
-        return out + " and did not differ from each other."
+        return out + "."
     cross = [(t, r) for t in top for r in rest]
     if all(v.sig(t, r) for t, r in cross):
-        bound = max(v.p(t, r) for t, r in cross)
-        out += f" ({p_upper(bound)} for all)"
-    if len(top) > 1:
-        out += f"; {_join(names)} did not differ"
+        bound = p_upper(max(v.p(t, r) for t, r in cross))
+        out += (
+            f"; {'both' if len(top) == 2 else 'they'} differed from all others ({bound})"
+            if inner
+            else (f" ({bound} for all)")
+        )
     if len(rest) == 1:
         return out + "."
-    same = all(not v.sig(a, b) for i, a in enumerate(rest) for b in rest[i + 1 :])
+    pairs = [(a, b) for i, a in enumerate(rest) for b in rest[i + 1 :]]
+    diffs = [(a, b) for a, b in pairs if v.sig(a, b)]
     rest_names = [_label(nk, x, others) for x in rest]
-    if same:
+    if not diffs:
         return out + f"; {_join(rest_names)} were rated similarly."
-    bottom = v.bottom_group(rest)
-    diffs = [(a, b) for i, a in enumerate(rest) for b in rest[i + 1 :] if v.sig(a, b)]
-    out += f"; {_join([_label(nk, x, others) for x in bottom])} were rated "
-    out += LOW.get(question, "lowest")
     if len(diffs) <= 2:
-        out += (
-            " ("
-            + "; ".join(
-                f"{_label(nk, a, others)} vs {_label(nk, b, others)}: {p_equal(v.p(a, b))}" for a, b in diffs
-            )
-            + ")"
+        said = " and ".join(
+            f"{_label(nk, a, others)} differed from {_label(nk, b, others)} ({p_equal(v.p(a, b))})"
+            for a, b in diffs
         )
-    return out + "."
+        return out + f"; of the others, only {said}."
+    bottom = v.bottom_group(rest)
+    return (
+        out + f"; {_join([_label(nk, x, others) for x in bottom])} were rated {LOW.get(question, 'lowest')}."
+    )
 
 
 def two_level_sentence(nk: NewmanKeuls, question: str, fixed: dict[str, object], subject: str) -> str:

@@ -230,3 +230,38 @@ def test_keyframe_figure(tmp_path):
     with pytest.raises(ToonfaceError, match=r"bad\.json"):
         keyframe_counts([tmp_path / "bad.json"])
     assert np.isfinite(counts).all()
+
+
+def test_post_hoc_sentences_follow_the_stepwise_decisions():
+    from analysis import compare_means
+    from analysis._sentences import posthoc_sentence
+
+    conds = ["artist", "mocap", "distance", "sax", "hmm"]
+    one = compare_means(
+        pd.DataFrame({"condition": conds, "mean": [5.5, 4.0, 4.05, 3.95, 4.02], "n": 36}),
+        ["condition"],
+        0.3,
+        64,
+    )
+    s = posthoc_sentence(one, "expressive")
+    assert s.startswith("Artist-created animations were rated most expressive (p < ")
+    assert s.endswith(
+        "for all); motion-capture, distance measure, HMM and SAX were rated similarly.".replace(
+            "motion-capture, distance measure, HMM", "distance measure, HMM, motion-capture"
+        )
+    )
+    two = compare_means(
+        pd.DataFrame({"condition": conds, "mean": [5.5, 4.0, 4.05, 3.95, 5.45], "n": 36}),
+        ["condition"],
+        0.3,
+        64,
+    )
+    s = posthoc_sentence(two, "cartoony")
+    assert s.startswith("Artist-created and HMM animations were rated most cartoony and did not differ (p > ")
+    assert "both differed from all others (p < " in s
+    emo = compare_means(
+        pd.DataFrame({"emotion": ["anger", "happiness"], "mean": [4.6, 4.1], "n": 90}), ["emotion"], 0.4, 16
+    )
+    assert posthoc_sentence(emo, "message").startswith(
+        "Angry animations were rated better at conveying the message than happy animations (p = "
+    )
