@@ -245,10 +245,8 @@ def test_post_hoc_sentences_follow_the_stepwise_decisions():
     )
     s = posthoc_sentence(one, "expressive")
     assert s.startswith("Artist-created animations were rated most expressive (p < ")
-    assert s.endswith(
-        "for all); motion-capture, distance measure, HMM and SAX were rated similarly.".replace(
-            "motion-capture, distance measure, HMM", "distance measure, HMM, motion-capture"
-        )
+    # the others in descending order of their means
+    assert s.endswith("for all); distance measure, HMM, motion-capture and SAX were rated similarly.")
     )
     two = compare_means(
         pd.DataFrame({"condition": conds, "mean": [5.5, 4.0, 4.05, 3.95, 5.45], "n": 36}),
