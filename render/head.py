@@ -192,7 +192,7 @@ def _build_head_mesh(collection: bpy.types.Collection) -> bpy.types.Object:
         kb = ob.shape_key_add(name=shape, from_mix=False)
         co, _ = parts.vertices(shape)
         kb.data.foreach_set("co", co.astype(np.float32).ravel())
-        kb.slider_min, kb.slider_max = 0.0, 1.0
+        kb.slider_min, kb.slider_max = -1.0, 2.0  # room for Bezier overshoot (Blender clamps to this)
         kb.value = 0.0  # Blender 5 adds keys at value 1
     ob.data.shape_keys.name = "ToonHeadKeys"
     return ob

@@ -71,11 +71,11 @@ def test_missing_and_explicit_channels_are_reported() -> None:
 # -- keys <-> F-curve arrays -------------------------------------------------------
 
 
-def _random_curve(rng: np.random.Generator, n: int, name: str = "jawOpen") -> Curve:
+def _random_curve(rng: np.random.Generator, n: int, name: str = "jawOpen", max_weight: float = 0.7) -> Curve:
     t = np.cumsum(rng.uniform(0.5, 9.0, n))
     interp = rng.choice(["bezier", "linear", "constant"], n)
     slopes = rng.normal(size=(n, 2))
-    weights = rng.uniform(0.02, 0.7, (n, 2))
+    weights = rng.uniform(0.02, max_weight, (n, 2))
     keys = [
         Key(float(t[i]), float(rng.uniform(-1, 1)), str(interp[i]), *map(float, slopes[i]),  # type: ignore[arg-type]
             *map(float, weights[i]), tangent_type="free")
@@ -95,13 +95,27 @@ def _assert_same_keys(a: Curve, b: Curve, tol: float) -> None:
 @pytest.mark.parametrize("seed", range(5))
 def test_handles_invert_to_slopes_and_weights(seed: int) -> None:
     """float64 handle arrays give back the same slopes and weights (the conversion is exact)."""
-    c = _random_curve(np.random.default_rng(seed), 15)
+    c = _random_curve(np.random.default_rng(seed), 15, max_weight=0.5)  # handles never overlap
     arr = K.fcurve_arrays(c)
     assert arr["co"].shape == (30,)
     assert set(arr["handle_left_type"]) == {0}  # FREE
     interp = [K.BLENDER_INTERPOLATION[i] for i in arr["interpolation"]]
     back = K.curve_from_fcurve(c.name, arr["co"], arr["handle_left"], arr["handle_right"], interp)
     _assert_same_keys(c, back, 1e-9)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_overlapping_handles_are_written_shortened_to_the_same_curve(seed: int) -> None:
+    """Handles reaching past each other are written pre-shortened; the curve is unchanged."""
+    c = _random_curve(np.random.default_rng(seed), 15, max_weight=0.9)
+    arr = K.fcurve_arrays(c)
+    co, hl, hr = (arr[k].reshape(-1, 2) for k in ("co", "handle_left", "handle_right"))
+    reach = (hr[:-1, 0] - co[:-1, 0]) + (co[1:, 0] - hl[1:, 0])
+    assert np.all(reach <= np.diff(co[:, 0]) * (1 + 1e-12))  # Blender will not clamp any handle
+    interp = [K.BLENDER_INTERPOLATION[i] for i in arr["interpolation"]]
+    back = K.curve_from_fcurve(c.name, arr["co"], arr["handle_left"], arr["handle_right"], interp)
+    t = np.linspace(c.start, c.end, 2001)
+    np.testing.assert_allclose(back.evaluate(t), c.evaluate(t), atol=1e-9)
 
 
 def test_float32_storage_comes_back_exact_only_through_the_record() -> None:

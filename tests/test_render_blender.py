@@ -1,0 +1,339 @@
+"""render/ with Blender: controls move the right pixels, keys round-trip exactly, MP4s probe right.
+
+Everything that needs bpy runs in a few child processes: one ``render_clips``
+run of a small stimulus manifest (64x64, Workbench, two batches side by
+side), one export/import of a .blend, and this file run as a script for
+Blender's own F-curve evaluation.
+
+Image regions (procedural head, fixed camera), as fractions of width/height
+from the top left.  Left/Right are the character's: for a face looking at
+the camera, the character's left eye is on the image's right.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytestmark = [
+    pytest.mark.blender,
+    pytest.mark.skipif(importlib.util.find_spec("bpy") is None, reason="bpy is not installed"),
+]
+
+SIZE = 64
+REGIONS = {  # (x0, x1, y0, y1)
+    "mouth": (0.38, 0.62, 0.48, 0.68),
+    "left_eye": (0.50, 0.68, 0.26, 0.48),
+    "right_eye": (0.32, 0.50, 0.26, 0.48),
+    "left_brow": (0.50, 0.70, 0.16, 0.32),
+    "right_brow": (0.30, 0.50, 0.16, 0.32),
+    "head_top": (0.25, 0.75, 0.0, 0.16),
+}
+POSES = ["neutral", "jawOpen", "eyeBlinkLeft", "eyeBlinkRight", "browDownLeft", "mouthSmileLeft",
+         "headYaw", "squashStretch", "neutral_end"]  # fmt: skip
+
+
+def _pose_take(fps: float = 24.0):
+    """One pose per frame: constant keys, so frame k shows exactly POSES[k]."""
+    from stylize.model import Curve, Key, Take
+
+    curves = {}
+    for ch in ("jawOpen", "eyeBlinkLeft", "eyeBlinkRight", "browDownLeft", "mouthSmileLeft", "headYaw",
+               "squashStretch", "notAControl"):  # fmt: skip
+        on = {"headYaw": 0.6, "squashStretch": 0.35}.get(ch, 1.0)
+        vals = [on if p == ch else 0.0 for p in POSES]
+        curves[ch] = Curve(ch, [Key(float(i), v, "constant") for i, v in enumerate(vals)])
+    return Take(curves, fps=fps, meta={"note": "pose test"})
+
+
+def _two_frame_take(channel_values: dict[str, float], fps: float = 24.0):
+    from stylize.model import Curve, Key, Take
+
+    return Take({c: Curve(c, [Key(0.0, 0.0, "constant"), Key(1.0, v, "constant")])
+                 for c, v in channel_values.items()}, fps=fps)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory: pytest.TempPathFactory, external: Path) -> dict:
+    from render.clips import render_clips
+    from stylize.formats import read_take, write_take
+
+    d = tmp_path_factory.mktemp("render")
+    write_take(_pose_take(), d / "poses.json")
+    mocap = read_take(external / "livelinkface-jmtechart" / "MySlate_3_Jason_Millers_iPhone.csv")
+    short = type(mocap)({n: c.copy(keys=c.keys[:12]) for n, c in mocap.curves.items()}, mocap.fps, mocap.rig)
+    write_take(short, d / "mocap12.json")
+    write_take(_two_frame_take({"jawOpen": 1.0, "tongueOut": 1.0, "eyeBlinkLeft": 1.0}), d / "jaw2.json")
+    write_take(_two_frame_take({"browDownLeft": 1.0, "jawOpen": 1.0}), d / "angry2.json")
+    subprocess.run(["ffmpeg", "-v", "error", "-y", "-f", "lavfi", "-i", "sine=frequency=300:duration=0.1",
+                    str(d / "tone.wav")], check=True)  # fmt: skip
+    (d / "corrupt.blend").write_bytes(b"BLENDER-v304 this is not a blend file" * 10)
+    (d / "broken.json").write_text("{", encoding="utf-8")
+    ll = external / "livelinkface-jmtechart" / "Live_Link_Face.blend"
+    robot = external / "robotexpressive-threejs" / "RobotExpressive.glb"
+
+    def clip(cid: str, take: str, **kw: object) -> dict:
+        return {"clip_id": cid, "take": take, "condition": kw.pop("condition", "mocap"), "emotion": "anger",
+                "example": 1, **kw}  # fmt: skip
+
+    manifest = {
+        "schema": "toonface.stimuli/1",
+        "render": {"engine": "workbench", "width": SIZE, "height": SIZE, "samples": 8},
+        "clips": [
+            clip("poses", "poses.json", condition="artist"),
+            clip("mocap-audio", "mocap12.json", audio="tone.wav"),
+            clip("livelink-rig", "jaw2.json", rig=str(ll)),
+            clip("robot-rig", "angry2.json", rig=str(robot), channel_map={"browDownLeft": "Angry"}),
+            clip("no-rig", "poses.json", rig="missing.blend"),
+            clip("corrupt-rig", "poses.json", rig="corrupt.blend"),
+            clip("no-wav", "poses.json", audio="missing.wav"),
+            clip("bad-take", "broken.json"),
+        ],
+    }
+    (d / "stimuli.json").write_text(json.dumps(manifest), encoding="utf-8")
+    summary = render_clips(d / "stimuli.json", d / "clips", jobs=2, progress=False, keep_frames=True)
+    return {"dir": d, "out": d / "clips", "summary": summary}
+
+
+def _frames(out: Path, clip_id: str) -> list[np.ndarray]:
+    from PIL import Image
+
+    files = sorted((out / f"{clip_id}.frames").glob("f_*.png"))
+    return [np.asarray(Image.open(f).convert("RGB"), dtype=float) / 255.0 for f in files]
+
+
+def _mass(diff: np.ndarray, region: str) -> float:
+    x0, x1, y0, y1 = REGIONS[region]
+    h, w = diff.shape
+    return float(diff[int(y0 * h) : int(y1 * h), int(x0 * w) : int(x1 * w)].sum())
+
+
+def test_good_clips_render_and_bad_ones_fail_naming_the_clip(rendered: dict) -> None:
+    s = rendered["summary"]
+    assert [c["clip_id"] for c in s.clips] == ["poses", "mocap-audio", "livelink-rig", "robot-rig"]
+    errors = {f.clip_id: f.error for f in s.failed}
+    assert set(errors) == {"no-rig", "corrupt-rig", "no-wav", "bad-take"}
+    assert "rig file does not exist" in errors["no-rig"] and "missing.blend" in errors["no-rig"]
+    assert "cannot read .blend" in errors["corrupt-rig"]
+    assert "audio file does not exist" in errors["no-wav"]
+    assert "broken.json" in errors["bad-take"]
+    for cid, msg in errors.items():
+        assert msg.startswith(f"clip {cid!r}")
+
+
+def test_no_partial_files_are_left(rendered: dict) -> None:
+    out = rendered["out"]
+    names = {p.name for p in out.iterdir()}
+    for cid in ("no-rig", "corrupt-rig", "no-wav", "bad-take"):
+        assert f"{cid}.mp4" not in names
+    assert not [n for n in names if n.startswith(".")]  # temporary MP4s and frame folders are gone
+
+
+def test_missing_channels_are_reported(rendered: dict) -> None:
+    miss = rendered["summary"].missing
+    assert miss["poses"] == ["notAControl"]
+    assert "tongueOut" in miss["livelink-rig"]  # the Live Link head has 51 of the 52 shapes
+    assert "jawOpen" in miss["robot-rig"]  # the robot has only Angry/Surprised/Sad
+
+
+def test_clip_manifest_and_probe(rendered: dict) -> None:
+    from data_schema.clips import load_clip_manifest
+    from render.encode import probe
+
+    m, base = load_clip_manifest(rendered["out"] / "manifest.json")
+    by_id = {c.clip_id: c for c in m.clips}
+    for cid, frames, fps, audio in (("poses", len(POSES), 24.0, False), ("mocap-audio", 12, 60.0, True)):
+        c = by_id[cid]
+        info = probe(base / c.path)
+        video = [s for s in info["streams"] if s["codec_type"] == "video"]
+        sound = [s for s in info["streams"] if s["codec_type"] == "audio"]
+        assert len(video) == 1
+        v = video[0]
+        assert v["codec_name"] == "h264" and v["pix_fmt"] == "yuv420p"
+        assert (v["width"], v["height"]) == (SIZE, SIZE)
+        assert int(v["nb_read_frames"]) == frames == c.frames
+        num, den = map(int, v["r_frame_rate"].split("/"))
+        assert num / den == pytest.approx(fps) and c.fps == pytest.approx(fps)
+        assert c.duration == pytest.approx(frames / fps)
+        assert (len(sound) == 1) is audio is c.audio
+        if audio:
+            assert sound[0]["codec_name"] == "aac"
+            # the 0.1 s tone is padded with silence to the video's length
+            assert float(sound[0]["duration"]) == pytest.approx(frames / fps, abs=0.03)
+        import hashlib
+
+        assert hashlib.sha256((base / c.path).read_bytes()).hexdigest() == c.sha256
+
+
+def test_each_control_changes_the_image_where_it_should(rendered: dict) -> None:
+    frames = _frames(rendered["out"], "poses")
+    assert len(frames) == len(POSES)
+    neutral = frames[0]
+    np.testing.assert_allclose(frames[-1], neutral, atol=1e-6)  # back at rest: same picture
+    diff = {p: np.abs(f - neutral).sum(axis=2) for p, f in zip(POSES, frames, strict=True)}
+
+    d = diff["jawOpen"]
+    assert _mass(d, "mouth") > 5 * (_mass(d, "left_eye") + _mass(d, "right_eye") + 1e-3)
+    d = diff["eyeBlinkLeft"]  # the character's left eye is on the image's right
+    assert _mass(d, "left_eye") > 2.0
+    assert _mass(d, "left_eye") > 10 * (_mass(d, "right_eye") + _mass(d, "mouth") + 1e-3)
+    d = diff["eyeBlinkRight"]
+    assert _mass(d, "right_eye") > 10 * (_mass(d, "left_eye") + _mass(d, "mouth") + 1e-3)
+    d = diff["browDownLeft"]
+    assert _mass(d, "left_brow") > 5 * (_mass(d, "right_brow") + _mass(d, "mouth") + 1e-3)
+    d = diff["mouthSmileLeft"]
+    x_mid = int(0.5 * SIZE)
+    mouth = d[int(0.45 * SIZE) : int(0.7 * SIZE)]
+    assert mouth[:, x_mid:].sum() > 2 * mouth[:, :x_mid].sum()  # the left corner lifts: image right
+    d = diff["headYaw"]  # the whole face turns: both eyes and the mouth move
+    assert min(_mass(d, "left_eye"), _mass(d, "right_eye"), _mass(d, "mouth")) > 1.0
+    d = diff["squashStretch"]  # stretch: the top of the head rises
+    assert _mass(d, "head_top") > 2.0
+
+
+def test_user_rigs_drive_their_shape_keys(rendered: dict) -> None:
+    for cid in ("livelink-rig", "robot-rig"):
+        a, b = _frames(rendered["out"], cid)
+        assert np.abs(a - b).sum() > 1.0, cid  # JawOpen (spelled PascalCase in the rig) / Angry moved pixels
+
+
+def test_contact_sheet_and_compare(rendered: dict) -> None:
+    from PIL import Image
+
+    from render.compare import compare_videos
+    from render.encode import probe
+    from render.sheet import contact_sheet
+
+    out = rendered["out"]
+    png = contact_sheet(out / "manifest.json", rendered["dir"] / "sheet.png", columns=3, thumb_width=64,
+                        clip_ids=["poses", "mocap-audio"])  # fmt: skip
+    im = np.asarray(Image.open(png).convert("RGB"), dtype=float)
+    assert im.shape[0] > 2 * SIZE and im.shape[1] > 3 * SIZE
+    cmp = compare_videos([out / "poses.mp4", out / "mocap-audio.mp4"], rendered["dir"] / "cmp.mp4",
+                         ["artist", "mocap"], height=64)  # fmt: skip
+    info = probe(cmp)
+    v = next(s for s in info["streams"] if s["codec_type"] == "video")
+    assert (v["width"], v["height"]) == (128, 64)
+    assert any(s["codec_type"] == "audio" for s in info["streams"])
+
+
+def test_cli_exits_2_naming_the_failed_clip_and_executor_runs_batches(
+    rendered: dict, capsys: pytest.CaptureFixture
+) -> None:
+    from concurrent.futures import ThreadPoolExecutor
+
+    from render.cli import main
+    from render.clips import render_clips
+    from stylize.errors import run_cli
+
+    d = rendered["dir"]
+    doc = json.loads((d / "stimuli.json").read_text())
+    doc["clips"] = [c for c in doc["clips"] if c["clip_id"] in ("no-rig", "no-wav")]
+    (d / "bad.json").write_text(json.dumps(doc), encoding="utf-8")
+    assert (
+        run_cli(main, ["clips", "--manifest", str(d / "bad.json"), "--out", str(d / "bad"), "--no-progress"])
+        == 2
+    )
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("toonface: error")]
+    assert len(err) == 1 and "2 clip(s) failed" in err[0] and "'no-rig'" in err[0]
+    assert not list((d / "bad").glob("*.mp4"))
+    with ThreadPoolExecutor(2) as pool:  # anything with .submit(fn, *args) -> future
+        s = render_clips(d / "bad.json", d / "bad2", jobs=2, progress=False, executor=pool)
+    assert sorted(f.clip_id for f in s.failed) == ["no-rig", "no-wav"] and s.clips == []
+
+
+def test_keys_round_trip_through_a_saved_blend(tmp_path: Path) -> None:
+    """Take -> Blender action -> .blend on disk -> Take: every key and handle to 1e-9."""
+    from render.blendio import export_blend, read_blend
+
+    rng = np.random.default_rng(3)
+    take = _random_take(rng)
+    result = export_blend(take, "toonface-head", tmp_path / "take.blend")
+    assert result["missing_channels"] == []
+    back = read_blend(tmp_path / "take.blend")
+    assert back.fps == take.fps and set(back.channels) == set(take.channels)
+    for name, c in take.curves.items():
+        b = back[name]
+        assert len(b) == len(c)
+        for ka, kb in zip(c.keys, b.keys, strict=True):
+            assert ka.interpolation == kb.interpolation
+            for f in ("time", "value", "in_slope", "out_slope", "in_weight", "out_weight"):
+                assert abs(getattr(ka, f) - getattr(kb, f)) <= 1e-9, (name, f)
+
+
+def _random_take(rng: np.random.Generator):
+    from stylize.model import Curve, Key, Take
+
+    curves = []
+    for name in ("jawOpen", "browDownLeft", "mouthSmileRight", "headYaw", "squashStretch"):
+        n = int(rng.integers(4, 12))
+        t = np.cumsum(rng.uniform(0.7, 8.0, n))
+        interp = rng.choice(["bezier", "bezier", "linear", "constant"], n)
+        keys = [Key(float(t[i]), float(rng.uniform(-0.5, 1.0)), str(interp[i]), float(rng.normal()),  # type: ignore[arg-type]
+                    float(rng.normal()), float(rng.uniform(0.05, 0.7)), float(rng.uniform(0.05, 0.7)),
+                    tangent_type="free") for i in range(n)]  # fmt: skip
+        curves.append(Curve(name, keys))
+    return Take.from_curves(curves, fps=30.0, meta={"condition": "hmm"})
+
+
+def test_blender_evaluates_the_curves_as_the_model_does(tmp_path: Path) -> None:
+    """Blender's own F-curve evaluation and the depsgraph's shape-key values equal Curve.evaluate."""
+    out = tmp_path / "eval.json"
+    proc = subprocess.run([sys.executable, __file__, str(out)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    r = json.loads(out.read_text())
+    assert r["handle_types"] == ["FREE"]
+    assert r["slots"] == 2 and r["layers"] == 1  # shape keys and controls object, one layered action
+    assert r["fcurve_max_err"] < 2e-5  # float32 storage in Blender
+    assert r["depsgraph_max_err"] < 2e-5
+    assert r["keys_written"] == r["keys_in_take"]
+
+
+def _child_eval(out: str) -> None:  # runs in a child process: imports bpy
+    import bpy
+
+    from render import action as A
+    from render import rig as R
+    from render import scene as S
+
+    S.reset_scene()
+    rig = R.procedural_rig()
+    take = _random_take(np.random.default_rng(11))
+    act, _ = A.apply_take(take, rig)
+    fcs = {fc.data_path: fc for bag in act.layers[0].strips[0].channelbags for fc in bag.fcurves}
+    ferr, derr, types, nkeys = 0.0, 0.0, set(), 0
+    key = bpy.data.objects["ToonHead"].data.shape_keys
+    for name, c in take.curves.items():
+        path = f'["{name}"]' if name in rig.props else f'key_blocks["{name}"].value'
+        fc = fcs[path]
+        nkeys += len(fc.keyframe_points)
+        types |= {kp.handle_left_type for kp in fc.keyframe_points} | {
+            kp.handle_right_type for kp in fc.keyframe_points
+        }
+        ts = np.linspace(c.start - 2, c.end + 2, 301)
+        ferr = max(ferr, float(np.max(np.abs(np.array([fc.evaluate(t) for t in ts]) - c.evaluate(ts)))))
+    scene = bpy.context.scene
+    for t in np.linspace(take.start, take.end, 40):
+        whole = int(np.floor(t))
+        scene.frame_set(whole, subframe=float(t - whole))
+        for name in ("jawOpen", "browDownLeft", "mouthSmileRight"):
+            kb = key.key_blocks[name]  # Blender clamps a shape key to its slider range
+            want = np.clip(float(take[name].evaluate(t)), kb.slider_min, kb.slider_max)
+            derr = max(derr, abs(kb.value - want))
+        derr = max(derr, abs(rig.root["headYaw"] - float(take["headYaw"].evaluate(t))))
+    result = {"fcurve_max_err": ferr, "depsgraph_max_err": derr, "handle_types": sorted(types)}
+    result.update(
+        slots=len(act.slots), layers=len(act.layers), keys_written=nkeys, keys_in_take=take.key_count
+    )
+    Path(out).write_text(json.dumps(result))
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    _child_eval(sys.argv[1])
