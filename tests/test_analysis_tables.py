@@ -247,7 +247,6 @@ def test_post_hoc_sentences_follow_the_stepwise_decisions():
     assert s.startswith("Artist-created animations were rated most expressive (p < ")
     # the others in descending order of their means
     assert s.endswith("for all); distance measure, HMM, motion-capture and SAX were rated similarly.")
-    )
     two = compare_means(
         pd.DataFrame({"condition": conds, "mean": [5.5, 4.0, 4.05, 3.95, 5.45], "n": 36}),
         ["condition"],
