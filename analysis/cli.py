@@ -49,6 +49,9 @@ def _parser() -> argparse.ArgumentParser:
         a.add_argument("--between", default="", help="comma-separated between-subject factors")
         a.add_argument("--ss-type", type=int, choices=[2, 3], default=3)
         a.add_argument("--where", action="append", default=[], metavar="COL=VALUE", help="keep matching rows")
+        a.add_argument(
+            "--scale", default="", metavar="MIN,MAX", help="reject values of --dv outside this range"
+        )
         a.add_argument("--json", action="store_true", help="print the result JSON")
         a.add_argument("--out", type=Path, help="write the JSON to this file instead of printing")
         if name == "anova":
@@ -71,12 +74,17 @@ def _split(s: str) -> list[str]:
 
 
 def _read_csv(path: Path, wheres: list[str]) -> pd.DataFrame:
+    """A long-format CSV; a response table of the study is schema-validated (ratings 1-7, ...)."""
+    from data_schema.responses import RESPONSE_COLUMNS, read_responses
+
     try:
         df = pd.read_csv(path)
     except FileNotFoundError:
         raise ToonfaceError("data file not found", path=path) from None
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise ToonfaceError(f"not a readable CSV ({exc})", path=path) from None
+    if set(RESPONSE_COLUMNS) <= set(df.columns):
+        df = read_responses(path)
     for w in wheres:
         if "=" not in w:
             raise ToonfaceError(f"--where {w!r}: expected COLUMN=VALUE")
@@ -90,6 +98,23 @@ def _read_csv(path: Path, wheres: list[str]) -> pd.DataFrame:
         if df.empty:
             raise ToonfaceError(f"--where {w!r}: no rows match", path=path)
     return df
+
+
+def _check_scale(data: pd.DataFrame, dv: str, scale: str, path: Path) -> None:
+    try:
+        lo, hi = (float(x) for x in scale.split(","))
+    except ValueError:
+        raise ToonfaceError(f"--scale {scale!r}: expected MIN,MAX") from None
+    if dv not in data.columns:
+        raise ToonfaceError(f"no column {dv!r}", path=path)
+    y = pd.to_numeric(data[dv], errors="coerce")
+    bad = data.index[(y < lo) | (y > hi)]
+    if len(bad):
+        raise ToonfaceError(
+            f"{len(bad)} value(s) of {dv!r} outside the scale {lo:g}..{hi:g}, "
+            f"first on line {int(bad[0]) + 2}: {data.loc[bad[0], dv]!r}",
+            path=path,
+        )
 
 
 def _emit(doc: dict, args: argparse.Namespace, text: str) -> None:
@@ -141,6 +166,8 @@ def main(argv: list[str] | None = None) -> int:
         from data_schema.analysis import anova_document, posthoc_document
 
         data = _read_csv(args.data, args.where)
+        if args.scale:
+            _check_scale(data, args.dv, args.scale, args.data)
         within, between = _split(args.within), _split(args.between)
         if not within and not between:
             raise ToonfaceError("give --within and/or --between factors")

@@ -262,3 +262,17 @@ def test_post_hoc_sentences_follow_the_stepwise_decisions():
     assert posthoc_sentence(emo, "message").startswith(
         "Angry animations were rated better at conveying the message than happy animations (p = "
     )
+
+
+def test_anova_command_rejects_ratings_outside_the_scale(tmp_path, capsys):
+    df = simulate_responses(seed=9)
+    df.loc[3, "rating"] = 0
+    path = tmp_path / "resp.csv"
+    df.to_csv(path, index=False)
+    design = ["--within", "condition,emotion", "--between", "sex"]
+    assert run_cli(main, ["anova", str(path), *design]) == 2  # a response table is schema-validated
+    assert "rating" in capsys.readouterr().err
+    plain = tmp_path / "plain.csv"
+    df[["participant", "sex", "condition", "emotion", "rating"]].to_csv(plain, index=False)
+    assert run_cli(main, ["anova", str(plain), *design, "--scale", "1,7"]) == 2
+    assert "line 5" in capsys.readouterr().err
