@@ -131,11 +131,10 @@ def read_livelink(path: str | Path, fps: float | None = None) -> Take:
             path=path,
         )
     names = [_arkit_name(h) for h in header[2:]]
-    missing = [n for n in ARKIT_SHAPES if n not in names]
+    missing = [n[:1].upper() + n[1:] for n in ARKIT_SHAPES if n not in names]
     if missing:
-        raise ToonfaceError(
-            f"row 1: missing column(s) {', '.join(n[:1].upper() + n[1:] for n in missing)}", path=path
-        )
+        more = f" and {len(missing) - 5} more" if len(missing) > 5 else ""
+        raise ToonfaceError(f"row 1: missing column(s) {', '.join(missing[:5])}{more}", path=path)
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup or "" in names:
         raise ToonfaceError(f"row 1: duplicate or empty column name(s) {dup or ['']}", path=path)

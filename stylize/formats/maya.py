@@ -55,6 +55,7 @@ tangent and the next key's in tangent are both ``linear``, as in Maya.
 
 from __future__ import annotations
 
+import json
 import math
 import re
 from dataclasses import dataclass
@@ -91,6 +92,9 @@ ANGULAR_UNITS_RAD: dict[str, float] = {"deg": math.pi / 180.0, "rad": 1.0, "min"
 COMPUTED_TYPES = ("spline", "clamped", "plateau", "auto", "fast", "slow")
 TANGENT_NAMES = ("fixed", "linear", "flat", "step", "stepnext", *COMPUTED_TYPES)
 _FPS_UNIT = re.compile(r"^(\d+(?:\.\d+)?)fps$")
+# Maya ignores comments; toonface keeps a channel's own name there when it is
+# not a valid Maya attribute name (Lottie's "eyes/transform/position.y").
+CHANNEL_COMMENT = "//toonface-channel "
 
 
 def _rate(unit: str, path: Path, line: int) -> tuple[float, float]:
@@ -120,6 +124,14 @@ class _Lines:
         self.items: list[tuple[int, list[str]]] = []
         self.path = path
         for no, raw in enumerate(text.splitlines(), start=1):
+            if raw.startswith(CHANNEL_COMMENT):
+                try:
+                    name = json.loads(raw[len(CHANNEL_COMMENT) :])
+                except ValueError:
+                    name = None
+                if isinstance(name, str) and name:
+                    self.items.append((no, ["__channel__", name]))
+                continue
             line = re.split(r"//|#", raw, maxsplit=1)[0].strip()
             if not line:
                 continue
@@ -332,9 +344,13 @@ def read_anim(path: str | Path) -> Take:
     blocks: list[dict[str, Any]] = []
     approximated: list[str] = []
     fps, per_frame = 24.0, 1.0
+    own_name: str | None = None
     while lines.peek() is not None:
         line, tok = lines.next("the file")
         key = tok[0]
+        if key == "__channel__":
+            own_name = tok[1]
+            continue
         if key == "anim":
             if len(tok) not in (2, 4, 5, 7):
                 raise ToonfaceError(f"line {line}: malformed anim line {' '.join(tok)!r}", path=path)
@@ -346,7 +362,9 @@ def read_anim(path: str | Path) -> Take:
             nxt = lines.peek()
             if nxt is None or nxt[1][0] != "animData":
                 continue  # a static attribute: no curve
-            blocks.append({"line": line, "full": full, "leaf": leaf, "node": node, **_anim_data(lines, path)})
+            block = {"line": line, "full": full, "leaf": leaf, "node": node, "own": own_name}
+            own_name = None
+            blocks.append({**block, **_anim_data(lines, path)})
         elif key in ("animVersion", "mayaVersion", "timeUnit", "linearUnit", "angularUnit"):
             if len(tok) != 2:
                 raise ToonfaceError(f"line {line}: {key} needs one value", path=path)
@@ -371,7 +389,7 @@ def read_anim(path: str | Path) -> Take:
     curves: dict[str, Curve] = {}
     channels: dict[str, dict[str, str]] = {}
     for b in blocks:
-        name = b["leaf"] if len(nodes) <= 1 else f"{b['node']}.{b['leaf']}"
+        name = b["own"] or (b["leaf"] if len(nodes) <= 1 else f"{b['node']}.{b['leaf']}")
         if name in curves:
             raise ToonfaceError(f"line {b['line']}: channel {name!r} appears twice", path=path)
         if b["input"] != "time":
@@ -436,6 +454,12 @@ def _anim_data(lines: _Lines, path: Path) -> dict[str, Any]:
             raise ToonfaceError(f"line {line}: unexpected {key!r} in animData", path=path)
 
 
+def _maya_name(name: str) -> str:
+    """A valid Maya attribute/node name: letters, digits, underscores, not starting with a digit."""
+    clean = re.sub(r"[^A-Za-z0-9_]", "_", name)
+    return f"_{clean}" if clean[:1].isdigit() else clean
+
+
 def _fmt(x: float) -> str:
     return repr(float(x))
 
@@ -458,6 +482,9 @@ def write_anim(take: Take, path: str | Path) -> Path:
     out tangent.  Units, node and attribute names come from
     ``take.meta["maya"]`` when the take was read from an .anim file;
     otherwise channels are unitless attributes of a node named by the rig.
+    Each block is preceded by a comment with the channel's own name, which
+    the reader restores (Maya ignores it); the attribute name itself is made
+    valid for Maya (letters, digits, underscores).
     """
     path = Path(path)
     maya = take.meta.get("maya", {}) if isinstance(take.meta.get("maya"), dict) else {}
@@ -476,19 +503,20 @@ def write_anim(take: Take, path: str | Path) -> Path:
         f"startTime {_fmt(take.start)};",
         f"endTime {_fmt(take.end)};",
     ]
+    used: set[tuple[str, str]] = set()
     for idx, (name, curve) in enumerate(take.curves.items()):
         if not curve.keys:
             continue
-        if re.search(r"[\s;{}]|//|#", name):
-            raise ToonfaceError(
-                f"channel {name!r}: a Maya attribute name cannot contain spaces or ;{{}}#", path=path
-            )
         info = chans.get(name, {})
-        node = info.get("node") or re.sub(r"\W", "_", take.rig) or "toonface"
+        node = info.get("node") or _maya_name(take.rig) or "toonface"
         output = info.get("output", "unitless")
         scale = {"linear": LINEAR_UNITS_CM[lin], "angular": ANGULAR_UNITS_RAD[ang]}.get(output, 1.0)
-        leaf = info.get("leaf", name)
-        attr = info.get("attr", name)
+        leaf = info.get("leaf") or _maya_name(name)
+        attr = info.get("attr") or leaf
+        while (node, attr) in used:
+            leaf = attr = f"{attr}_"
+        used.add((node, attr))
+        out.append(CHANNEL_COMMENT + json.dumps(name))
         keys = curve.keys
         weighted = any(k.in_weight != NONWEIGHTED or k.out_weight != NONWEIGHTED for k in keys)
         out += [
