@@ -28,15 +28,45 @@ REFINED_EXAMPLES: dict[tuple[str, str], int] = {
     ("distance-refined", "happiness"): 1,
     ("hmm-refined", "happiness"): 1,
 }
-# latent mean rating per condition (anger, happiness); shaped like the paper's findings
-DEFAULT_EFFECTS: dict[str, tuple[float, float]] = {
-    "artist": (5.6, 5.0),
-    "mocap": (4.4, 4.6),
-    "distance": (4.0, 3.5),
-    "sax": (4.1, 3.4),
-    "hmm": (5.2, 3.6),
-    "distance-refined": (4.6, 4.6),
-    "hmm-refined": (5.2, 4.0),
+_REFINED = {"distance-refined": (4.6, 4.5), "hmm-refined": (5.3, 4.0)}
+# latent mean rating per question, condition and emotion (anger, happiness), shaped like the
+# paper's Table 1: expressiveness and message with animation type, emotion and their interaction;
+# appeal with animation type only (the paper's means 5.25, 4.49, 4.2, 3.55, 3.67); cartooniness
+# with animation type, its interactions with emotion and (see ``sex_shift``) with sex.
+DEFAULT_EFFECTS: dict[str, dict[str, tuple[float, float]]] = {
+    "expressive": {
+        "artist": (5.6, 5.2),
+        "mocap": (4.3, 4.3),
+        "distance": (3.9, 3.6),
+        "sax": (4.0, 3.7),
+        "hmm": (5.4, 3.9),
+        **_REFINED,
+    },
+    "appealing": {
+        "artist": (5.25, 5.25),
+        "mocap": (4.49, 4.49),
+        "distance": (4.2, 4.2),
+        "sax": (3.55, 3.55),
+        "hmm": (3.67, 3.67),
+        "distance-refined": (4.5, 4.5),
+        "hmm-refined": (4.4, 4.4),
+    },
+    "cartoony": {
+        "artist": (5.5, 5.3),
+        "mocap": (3.6, 4.2),
+        "distance": (3.8, 4.0),
+        "sax": (3.7, 4.0),
+        "hmm": (5.0, 3.9),
+        **_REFINED,
+    },
+    "message": {
+        "artist": (5.5, 5.3),
+        "mocap": (5.0, 4.7),
+        "distance": (4.1, 3.4),
+        "sax": (3.9, 3.2),
+        "hmm": (4.2, 3.3),
+        **_REFINED,
+    },
 }
 
 
@@ -47,7 +77,7 @@ def _rows(
     experiment: str,
     exp1_id: str,
     clips: Sequence[tuple[str, str, int]],
-    effects: dict[str, tuple[float, float]],
+    effects: dict[str, dict[str, tuple[float, float]]],
     offset: float,
     rng: np.random.Generator,
     repetitions: int,
@@ -66,9 +96,9 @@ def _rows(
                 cond, emo, ex = shown[i]
                 trial += 1
                 for q in questions:
-                    mu = effects[cond][EMOTIONS.index(emo)] + offset
-                    if sex == "female" and cond == "hmm" and q == "cartoony":
-                        mu += sex_shift
+                    mu = effects[q][cond][EMOTIONS.index(emo)] + offset
+                    if cond == "hmm" and q == "cartoony":
+                        mu += sex_shift / 2 if sex == "female" else -sex_shift / 2
                     rating = int(np.clip(np.rint(mu + rng.normal(0, noise)), 1, 7))
                     rt = float(rng.gamma(4.0, 0.4))
                     t0 += 6.0
@@ -105,7 +135,7 @@ def simulate_responses(
     seed: int = 0,
     repetitions: int = 3,
     examples: int = 2,
-    effects: dict[str, tuple[float, float]] | None = None,
+    effects: dict[str, dict[str, tuple[float, float]]] | None = None,
     noise: float = 0.9,
     subject_sd: float = 0.5,
     sex_shift: float = 1.2,
@@ -122,12 +152,13 @@ def simulate_responses(
     repetitions, examples : int
         Repetitions of each clip and examples per condition and emotion.
     effects : dict, optional
-        Latent mean per condition and emotion (default shaped like the paper).
+        Latent mean per question, condition and emotion (default shaped like
+        the paper's Table 1); given questions replace the defaults.
     noise, subject_sd : float
         SD of an answer around its latent mean and of participants' offsets.
     sex_shift : float
-        Extra cartooniness female participants give HMM clips (the paper's
-        animation type x sex interaction).
+        Extra cartooniness female participants give HMM clips and male
+        participants take off (the paper's animation type x sex interaction).
     refined : int
         Number of experiment-1 participants who also take experiment 2 (the paper: 14).
 

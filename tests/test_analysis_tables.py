@@ -18,8 +18,6 @@ from analysis.tables import format_f_test, make_tables
 from data_schema.analysis import AnovaDocument, PosthocDocument, schemas
 from stylize.errors import ToonfaceError, run_cli
 
-PAPER_DF = {"condition": "F(4, 64)", "emotion": "F(1, 16)", "sex": "F(1, 16)"}
-
 
 def _psych_ds(df: pd.DataFrame, folder: Path) -> Path:
     (folder / "data").mkdir(parents=True)
@@ -62,13 +60,29 @@ def test_f_test_formatting_reproduces_the_paper():
     assert format_f_test(2.913, 46.61, 12.8, 0.2) == "F(2.91, 46.61) = 12.800, p = 0.2"
 
 
+# the paper's Table 1: Variable / Effect / df of every row
+PAPER_TABLE1 = [
+    ("Expressiveness", "Animation type", "F(4, 64)"),
+    ("", "Emotion", "F(1, 16)"),
+    ("", "Animation type and emotion", "F(4, 64)"),
+    ("Appeal", "Animation type", "F(4, 64)"),
+    ("Cartooniness", "Animation type", "F(4, 64)"),
+    ("", "Animation type and participant sex", "F(4, 64)"),
+    ("", "Animation type and emotion", "F(4, 64)"),
+    ("Expression of the message", "Animation type", "F(4, 64)"),
+    ("", "Emotion", "F(1, 16)"),
+    ("", "Animation type and emotion", "F(4, 64)"),
+]
+
+
 def test_table1_has_the_papers_layout(table1):
-    rows = list(csv.DictReader((table1 / "table1.csv").open()))
-    assert rows, "no significant effect at all in the simulated study"
-    variables = ["Expressiveness", "Appeal", "Cartooniness", "Expression of the message"]
-    assert [v for v in dict.fromkeys(r["Variable"] for r in rows)] == [
-        v for v in variables if v in {r["Variable"] for r in rows}
+    # the simulated study (seed 21) has effects shaped like the paper's, so every row is the paper's
+    md_rows = [
+        line.split(" | ") for line in (table1 / "table1.md").read_text().splitlines()[4:] if line[:2] == "| "
     ]
+    got = [(r[0][2:].strip(), r[1], r[2].split(" = ")[0]) for r in md_rows]
+    assert got == PAPER_TABLE1
+    rows = list(csv.DictReader((table1 / "table1.csv").open()))
     for r in rows:
         factors = r["effect"].split(":")
         want = "F(4, 64)" if "condition" in factors else "F(1, 16)"
