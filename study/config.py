@@ -40,7 +40,7 @@ Example (all keys optional; shown with their defaults, abridged)::
     [simulation.model]
     participant_sd = 0.6
     noise_sd = 0.8
-    frame_step = 4
+    frame_step = 8
     [simulation.model.means.artist.anger]
     expressive = 5.9
     appealing = 5.25
@@ -350,10 +350,12 @@ class RatingModel(BaseModel):
     participant_sd: float = Field(default=0.6, ge=0, description="sd of the random participant intercept")
     noise_sd: float = Field(default=0.8, ge=0, description="sd of the per-answer noise")
     frame_step: int = Field(
-        default=4,
+        default=8,
         ge=1,
         description=(
-            "simulated sessions show every n-th frame of each clip (no real-time waits); 1 shows every frame"
+            "simulated sessions show every n-th frame of each clip, flipped at once without real-time "
+            "waits (default 8: 4-8 frames per second of a 30-60 fps clip, which keeps a 240-answer "
+            "session of 640x480 clips within ~30 s on software OpenGL); 1 shows every frame"
         ),
     )
 

@@ -268,9 +268,13 @@ class Session:
                 return log
             self._confirm_quit()  # raises _Quit on Y; on N the clip starts over
 
-    def run_trial(self, trial: Trial, asked: set[str], record: bool = True) -> None:
+    def run_trial(
+        self, trial: Trial, asked: set[str], record: bool = True, upcoming: Trial | None = None
+    ) -> None:
         self.player.prepare(trial.clip_path, trial.clip, trial.audio)
         log = self._show_clip(trial)
+        if upcoming is not None:
+            self.player.prefetch(upcoming.clip_path, upcoming.clip)
         if record:
             flips = [(f, t + self.unix_offset, d) for f, t, d in log.flips]
             self.store.append_frames(trial.trial, trial.clip_id, flips)
@@ -329,7 +333,8 @@ class Session:
             elif done < len(planned):
                 self.message(RESUME)
             previous_block = None
-            for trial in self.schedule.trials:
+            trials = self.schedule.trials
+            for i, trial in enumerate(trials):
                 asked = {q for q in trial.questions if (trial.trial, q) in answered_before}
                 if len(asked) == len(trial.questions):
                     previous_block = trial.block
@@ -342,7 +347,7 @@ class Session:
                     sound = " (with sound)" if trial.audio else " (without sound)"
                     self.message(BREAK.format(block=trial.block, blocks=self.config.n_blocks, sound=sound))
                 previous_block = trial.block
-                self.run_trial(trial, asked)
+                self.run_trial(trial, asked, upcoming=trials[i + 1] if i + 1 < len(trials) else None)
             self.message(THANKS)
         except _Quit:
             quit_ = True

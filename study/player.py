@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import collections
 import tempfile
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -112,6 +113,8 @@ class FramePlayer:
         self.frame_step = 1 if realtime else frame_step
         self.volume = volume
         self._cache: collections.OrderedDict[Path, np.ndarray] = collections.OrderedDict()
+        self._pending: dict[Path, Future] = {}
+        self._decoder = ThreadPoolExecutor(max_workers=1, thread_name_prefix="toonface-decode")
         self._tmp = tempfile.TemporaryDirectory(prefix="toonface-audio-")
         self._sounds: dict[Path, object] = {}
         self.audio_available: bool | None = None
@@ -120,16 +123,42 @@ class FramePlayer:
             win, image=np.zeros((2, 2, 3), np.float32), units="height", interpolate=True
         )
 
+    def decode_size(self, clip: ClipEntry) -> tuple[int, int]:
+        """Pixel size to decode at: the clip's own, or the size it has on screen if that is smaller.
+
+        The screen cannot show more pixels than it has, and a smaller texture
+        uploads faster (what keeps 640x480 clips fluid on software OpenGL).
+        """
+        on_screen = int(self.win.size[1] * self.clip_height)
+        if on_screen >= clip.height:
+            return clip.width, clip.height
+        height = max(2, on_screen // 2 * 2)
+        width = max(2, round(clip.width * height / clip.height / 2) * 2)
+        return width, height
+
     def frames(self, path: Path, clip: ClipEntry) -> np.ndarray:
         """Decoded frames of a clip (kept in a bounded cache: clips repeat within a block)."""
         if path in self._cache:
             self._cache.move_to_end(path)
             return self._cache[path]
-        data = decode_frames(path, clip.width, clip.height, self.frame_step)
+        pending = self._pending.pop(path, None)
+        data = (
+            pending.result()
+            if pending is not None
+            else decode_frames(path, *self.decode_size(clip), self.frame_step)
+        )
         self._cache[path] = data
         while sum(a.nbytes for a in self._cache.values()) > DECODE_CACHE_BYTES and len(self._cache) > 1:
             self._cache.popitem(last=False)
         return data
+
+    def prefetch(self, path: Path, clip: ClipEntry) -> None:
+        """Decode the next trial's clip in the background (ffmpeg runs while questions are answered)."""
+        if path in self._cache or path in self._pending:
+            return
+        self._pending[path] = self._decoder.submit(
+            decode_frames, path, *self.decode_size(clip), self.frame_step
+        )
 
     def sound(self, path: Path) -> object | None:
         """A psychopy Sound of the clip's audio, or None (no track, or no audio device)."""
@@ -150,9 +179,13 @@ class FramePlayer:
         return snd
 
     def prepare(self, path: Path, clip: ClipEntry, audio: bool) -> None:
-        """Decode (and load the audio of) a clip before its trial starts."""
+        """Decode (and load the audio of) a clip before its trial starts.
+
+        Simulated sessions (not real time) do not load or play audio: a clip
+        shown at n-times speed has no meaningful sound, and Xvfb has no device.
+        """
         self.frames(path, clip)
-        if audio:
+        if audio and self.realtime:
             self.sound(path)
 
     def _size(self, clip: ClipEntry) -> tuple[float, float]:
@@ -218,6 +251,7 @@ class FramePlayer:
         return log
 
     def close(self) -> None:
+        self._decoder.shutdown(wait=True, cancel_futures=True)
         for snd in self._sounds.values():
             if snd is not None:
                 try:

@@ -118,10 +118,14 @@ def test_realtime_timing_and_dropped_frames(win, clip):
 
     path, entry = clip
     player = FramePlayer(win, realtime=True)
-    t0 = time.perf_counter()
+    player.prepare(path, entry, audio=False)  # decode before timing, as a session does
     log = player.play(path, entry, audio=False)
-    elapsed = time.perf_counter() - t0
-    assert elapsed == pytest.approx(FRAMES / entry.fps, abs=0.1)
+    times = [t for _, t, _ in log.flips]
+    frames = [f for f, _, _ in log.flips]
+    # frame k goes up on the refresh at t0 + k / fps (to within a refresh and a little load)
+    lateness = [t - times[0] - f / entry.fps for f, t in zip(frames, times, strict=True)]
+    assert max(abs(x) for x in lateness) < 2 * (win.monitorFramePeriod or 1 / 60) + 0.02, lateness
+    assert frames[-1] >= FRAMES - 2
     stall = {"done": False}
 
     def on_flip(k: int) -> None:
