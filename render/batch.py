@@ -105,7 +105,7 @@ def setup(spec: dict[str, Any], settings: S.RenderSettings) -> tuple[Take, Rig, 
     else:
         bpy.context.view_layer.update()
         lo, hi = rig.face_box()
-        S.frame_camera(scene, lo, hi, margin=1.3)
+        S.frame_camera(scene, lo, hi, margin=1.25, plane="centre")
     return take, rig, {"missing_channels": cmap.missing, "mapped": cmap.pairs}
 
 

@@ -104,8 +104,14 @@ def _lights(scene: bpy.types.Scene) -> None:
         ob.rotation_euler = (Vector((0, 0, 0)) - Vector(loc)).to_track_quat("-Z", "Y").to_euler()
 
 
-def frame_camera(scene: bpy.types.Scene, lo: Vector, hi: Vector, margin: float = 1.15) -> bpy.types.Object:
-    """A front camera (looking along +y) that frames the box ``lo``..``hi``."""
+def frame_camera(scene: bpy.types.Scene, lo: Vector, hi: Vector, margin: float = 1.15,
+                 plane: str = "front") -> bpy.types.Object:  # fmt: skip
+    """A front camera (looking along +y) that frames the box ``lo``..``hi``.
+
+    ``plane`` is where the box's width and height are fitted: its ``front``
+    face, or its ``centre`` (a face's silhouette, cheeks and ears, lies
+    near the middle of its depth, not at the tip of the nose).
+    """
     cam_data = bpy.data.cameras.get("ToonCamera") or bpy.data.cameras.new("ToonCamera")
     cam_data.lens = 50.0
     cam_data.sensor_fit = "AUTO"
@@ -121,7 +127,7 @@ def frame_camera(scene: bpy.types.Scene, lo: Vector, hi: Vector, margin: float =
         tan_x, tan_z = math.tan(half_fov) * aspect, math.tan(half_fov)
     dist = max(size_x / 2 / tan_x, size_z / 2 / tan_z)
     centre = (lo + hi) / 2
-    cam.location = (centre.x, lo.y - dist, centre.z)
+    cam.location = (centre.x, (lo.y if plane == "front" else centre.y) - dist, centre.z)
     cam.rotation_euler = (math.pi / 2, 0.0, 0.0)
     cam_data.clip_end = dist * 10 + (hi.y - lo.y) * 2
     scene.camera = cam
