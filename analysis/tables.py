@@ -73,10 +73,19 @@ def fit_question(
     if rows.empty:
         raise ToonfaceError(f"no answers to question {question!r}", path=source)
     levels = {"condition": list(CONDITIONS[experiment]), "emotion": list(EMOTIONS)}
+    between = list(BETWEEN)
+    sexes = sorted(map(str, rows["sex"].unique()))
+    if len(sexes) < 2:
+        warnings.warn(
+            f"{source} [{question}]: all participants are {sexes}: participant sex left out of the model",
+            AnalysisWarning,
+            stacklevel=2,
+        )
+        between = []
     cells = cell_means(
-        rows, "rating", "participant", WITHIN, BETWEEN, levels=levels, source=f"{source} [{question}]"
+        rows, "rating", "participant", WITHIN, between, levels=levels, source=f"{source} [{question}]"
     )
-    return fit_mixed_anova(cells, ss_type=ss_type, observed=BETWEEN)
+    return fit_mixed_anova(cells, ss_type=ss_type, observed=between)
 
 
 def _ordered(table: pd.DataFrame) -> list[pd.Series]:

@@ -290,3 +290,13 @@ def test_anova_command_rejects_ratings_outside_the_scale(tmp_path, capsys):
     df[["participant", "sex", "condition", "emotion", "rating"]].to_csv(plain, index=False)
     assert run_cli(main, ["anova", str(plain), *design, "--scale", "1,7"]) == 2
     assert "line 5" in capsys.readouterr().err
+
+
+def test_one_sex_only_drops_sex_from_the_model_with_a_warning(tmp_path):
+    from analysis import AnalysisWarning
+
+    path = tmp_path / "men.csv"
+    simulate_responses(n_female=0, n_male=6, seed=4).to_csv(path, index=False)
+    with pytest.warns(AnalysisWarning, match="sex left out"):
+        res = make_tables(path, "unrefined", tmp_path)
+    assert all(r["F-test"].startswith(("F(4, 20)", "F(1, 5)")) for r in res["rows"])
