@@ -34,7 +34,6 @@ def _reader_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--fps", type=float, help="Live Link CSV / glTF: frame rate of the keys (default: inferred)"
     )
-    p.add_argument("--exact", action="store_true", help="Lottie: split crossing eases to match After Effects")
 
 
 def _read(path: str, args: argparse.Namespace) -> Take:
@@ -51,10 +50,6 @@ def _read(path: str, args: argparse.Namespace) -> Take:
         if ext not in (".csv", ".gltf", ".glb", ".vrma"):
             raise ToonfaceError("--fps applies to Live Link CSV and glTF files only", path=p)
         kw["fps"] = args.fps
-    if args.exact:
-        if ext != ".json":
-            raise ToonfaceError("--exact applies to Lottie files only", path=p)
-        kw["exact"] = True
     return read_take(p, **kw)
 
 

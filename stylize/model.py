@@ -15,11 +15,17 @@ Tangent weight
 
 Evaluation
     A Bezier segment is a cubic Bezier in *both* time and value, evaluated as
-    Blender does (``BKE_fcurve_correct_bezpart`` then solving ``x(u) = t``):
-    if the two handles together reach further than the interval, both are
-    shortened in proportion so that ``x(u)`` stays monotonic.  Before the
-    first and after the last key the curve holds its end values (constant
-    extrapolation, the default in Blender and Maya).
+    Blender 5 evaluates F-curves (``fcurve.evaluate``; checked against bpy in
+    ``tests/test_blender_eval.py``): the value at frame ``t`` is ``y(u)`` at the
+    smallest ``u`` in [0, 1] with ``x(u) = t``.  A handle reaching past the
+    neighbouring key in time is shortened to the interval (direction kept),
+    each handle on its own; two handles that together reach further than the
+    interval are left as they are, so ``x(u)`` can fold back, and then the
+    first crossing counts, as in Blender 5 (measured: it does not apply the
+    proportional ``BKE_fcurve_correct_bezpart`` shortening to such pairs).
+    After Effects' eases (handles within the interval) never fold.  Before
+    the first and after the last key the curve holds its end values
+    (constant extrapolation, the default in Blender and Maya).
 """
 
 from __future__ import annotations
@@ -240,14 +246,10 @@ class Curve:
         t0, t1 = kt[seg], kt[seg + 1]
         v0, v1 = kv[seg], kv[seg + 1]
         d = t1 - t0
-        a = w_out[seg] * d  # out handle length in time
-        b = w_in[seg + 1] * d  # in handle length in time
-        # Blender's correction: handles longer (in time) than the interval are
-        # scaled down in proportion, keeping their direction.
-        total = a + b
-        fac = np.where(total > d, d / np.where(total > 0, total, 1.0), 1.0)
-        a = a * fac
-        b = b * fac
+        # Blender 5 shortens a handle that reaches past the neighbouring key
+        # (in time) to the interval, keeping its direction; each on its own.
+        a = np.minimum(w_out[seg], 1.0) * d  # out handle length in time
+        b = np.minimum(w_in[seg + 1], 1.0) * d  # in handle length in time
         x = np.stack([t0, t0 + a, t1 - b, t1])
         y = np.stack([v0, v0 + s_out[seg] * a, v1 - s_in[seg + 1] * b, v1])
         return x, y
@@ -318,26 +320,30 @@ def bezier_derivative(c: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray
 
 
 def solve_bezier_u(x: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Solve ``x(u) = t`` for a monotonic cubic Bezier in time, vectorized.
+    """Smallest ``u`` in [0, 1] with ``x(u) = t`` for cubic Beziers in time, vectorized.
 
-    Bisection (x(u) is non-decreasing after the handle correction) polished
-    by Newton steps; accurate to ~1e-14 in ``u``.
+    ``x(0) <= t <= x(1)``.  The first crossing is bracketed on a grid of 32
+    cells (``x(u)`` may fold back when handles overlap in time; a fold
+    narrower than a cell is not seen), then bisected and polished by Newton
+    steps kept inside the bracket; accurate to ~1e-14 in ``u``.
     """
-    lo = np.zeros_like(t)
-    hi = np.ones_like(t)
-    for _ in range(48):  # 2**-48 ~ 4e-15, then Newton polishes
+    grid = np.linspace(0.0, 1.0, 33)
+    xg = bezier_point(x[:, :, None], grid[None, :])  # (m, 33)
+    j = np.argmax(xg >= t[:, None], axis=1)
+    j = np.where((xg >= t[:, None]).any(axis=1), j, 32)
+    lo = grid[np.maximum(j - 1, 0)]
+    hi = grid[j]
+    for _ in range(44):  # 2**-5 * 2**-44 ~ 6e-15, then Newton polishes
         mid = 0.5 * (lo + hi)
-        xm = bezier_point(x, mid)
-        below = xm < t
+        below = bezier_point(x, mid) < t
         lo = np.where(below, mid, lo)
         hi = np.where(below, hi, mid)
     u = 0.5 * (lo + hi)
     for _ in range(2):
-        mu = 1.0 - u
-        dx = 3 * mu**2 * (x[1] - x[0]) + 6 * mu * u * (x[2] - x[1]) + 3 * u**2 * (x[3] - x[2])
+        dx = bezier_derivative(x, u)
         fx = bezier_point(x, u) - t
         step = np.where(np.abs(dx) > 1e-12, fx / np.where(np.abs(dx) > 1e-12, dx, 1.0), 0.0)
-        u = np.clip(u - step, 0.0, 1.0)
+        u = np.clip(u - step, lo, hi)
     return u
 
 

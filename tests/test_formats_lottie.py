@@ -56,8 +56,7 @@ def test_every_noto_file_loads(external):
 def test_eases_evaluate_as_after_effects(external, name):
     path = external / NOTO / name
     doc = json.loads(path.read_text())
-    exact = read_lottie(path, exact=True)
-    plain = read_lottie(path)
+    take = read_lottie(path)
     layer = next(
         ly for ly in doc["layers"] if ly["ks"]["p"].get("a") == 1 and "x" in ly["ks"]["p"]["k"][0]["o"]
     )
@@ -66,23 +65,16 @@ def test_eases_evaluate_as_after_effects(external, name):
     rng = np.random.default_rng(0)
     ts = rng.uniform(kfs[0]["t"], kfs[-1]["t"], 30)
     ref = np.array([ae_value(kfs, t, 1) for t in ts])
-    np.testing.assert_allclose(exact[label].evaluate(ts), ref, atol=1e-5 * (1 + np.abs(ref).max()))
-    # without splitting, segments whose handles do not cross in time agree too
-    ok = []
-    for t in ts:
-        j = int(np.searchsorted([k["t"] for k in kfs], t, side="right")) - 1
-        o, i = kfs[j]["o"]["x"], kfs[j]["i"]["x"]
-        o, i = (
-            (o[1] if isinstance(o, list) and len(o) > 1 else o),
-            (i[1] if isinstance(i, list) and len(i) > 1 else i),
-        )
-        o, i = (o[0] if isinstance(o, list) else o), (i[0] if isinstance(i, list) else i)
-        ok.append(o <= i)
-    ok = np.array(ok)
-    if ok.any():
-        np.testing.assert_allclose(
-            plain[label].evaluate(ts[ok]), ref[ok], atol=1e-5 * (1 + np.abs(ref).max())
-        )
+    np.testing.assert_allclose(take[label].evaluate(ts), ref, atol=1e-5 * (1 + np.abs(ref).max()))
+    # 1f600 has eases whose handles overlap in time (o.x > i.x): the fold-free case that matters
+    crossing = [k for k in kfs[:-1] if "o" in k and _x(k["o"]) > _x(k["i"])]
+    assert crossing or name != "1f600.json"
+
+
+def _x(e):
+    x = e["x"]
+    x = x[1] if isinstance(x, list) and len(x) > 1 else x
+    return x[0] if isinstance(x, list) else x
 
 
 def _doc(**kf_extra):

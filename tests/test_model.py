@@ -41,29 +41,36 @@ def rich_take() -> Take:
     return Take.from_curves([rich_curve(), other], fps=24.0, rig="test", meta={"emotion": "anger"})
 
 
-def naive_bezier(p0, p1, p2, p3, t, n=200001):
-    """Sample the Bezier densely in u and interpolate x -> y (obviously right, slow)."""
+def naive_bezier(p0, p1, p2, p3, t, n=400001):
+    """Sample the Bezier densely in u; the value at the first u reaching t (obviously right, slow)."""
     u = np.linspace(0.0, 1.0, n)
     b = [(1 - u) ** 3, 3 * (1 - u) ** 2 * u, 3 * (1 - u) * u**2, u**3]
     x = sum(w * p[0] for w, p in zip(b, (p0, p1, p2, p3), strict=True))
     y = sum(w * p[1] for w, p in zip(b, (p0, p1, p2, p3), strict=True))
-    return np.interp(t, x, y)
+    out = []
+    for ti in np.atleast_1d(t):
+        j = int(np.argmax(x >= ti))
+        j = max(j, 1)
+        f = (ti - x[j - 1]) / (x[j] - x[j - 1]) if x[j] != x[j - 1] else 0.0
+        out.append(y[j - 1] + f * (y[j] - y[j - 1]))
+    return np.array(out)
 
 
 def test_bezier_matches_dense_sampling():
     c = rich_curve()
     left, right = c.handles()
-    for i in (0, 1, 2, 3, 6):  # the bezier segments (1 has overlong handles)
+    for i in (0, 1, 2, 3, 6):  # the bezier segments (1 and 6 have handles overlapping in time)
         t0, t1 = c.keys[i].time, c.keys[i + 1].time
         tt = np.linspace(t0, t1, 17)[1:-1]
-        p0 = (t0, c.keys[i].value)
-        p3 = (t1, c.keys[i + 1].value)
+        p0 = np.array([t0, c.keys[i].value])
+        p3 = np.array([t1, c.keys[i + 1].value])
         h1 = np.subtract(right[i], p0)
         h2 = np.subtract(left[i + 1], p3)
-        reach = abs(h1[0]) + abs(h2[0])
-        fac = min(1.0, (t1 - t0) / reach)  # Blender's correction of overlong handles
-        ref = naive_bezier(p0, tuple(p0 + fac * h1), tuple(p3 + fac * h2), p3, tt)
-        np.testing.assert_allclose(c.evaluate(tt), ref, atol=1e-8)
+        # a handle reaching past the other key is shortened to the interval (Blender 5)
+        h1 = h1 * min(1.0, (t1 - t0) / abs(h1[0])) if h1[0] else h1
+        h2 = h2 * min(1.0, (t1 - t0) / abs(h2[0])) if h2[0] else h2
+        ref = naive_bezier(p0, p0 + h1, p3 + h2, p3, tt)
+        np.testing.assert_allclose(c.evaluate(tt), ref, atol=1e-7)
 
 
 def test_keys_interpolate_through_key_values_and_hold_outside():
@@ -76,15 +83,16 @@ def test_keys_interpolate_through_key_values_and_hold_outside():
     assert c.evaluate(19.5) == pytest.approx(0.6 + (0.1 - 0.6) * 0.5)
 
 
-def test_overlong_handles_are_shortened_keeping_time_monotonic():
+def test_overlapping_handles_take_the_first_crossing():
+    # handles each within the interval but together longer than it: x(u) folds back
     c = Curve("x", [Key(0, 0, "bezier", 0, 1.0, 1 / 3, 0.9), Key(10, 1, "bezier", 1.0, 0, 0.8, 1 / 3)])
-    t = np.linspace(0, 10, 1001)
-    v = c.evaluate(t)
-    assert np.all(np.isfinite(v))
-    # handles scaled by 10/17 in time: control points (0,0),(5.29,5.29),(5.29,-3.7),(10,1)
-    fac = 10 / 17
-    ref = naive_bezier((0, 0), (9 * fac, 9 * fac), (10 - 8 * fac, 1 - 8 * fac), (10, 1), t[1:-1])
-    np.testing.assert_allclose(v[1:-1], ref, atol=1e-7)
+    t = np.linspace(0, 10, 201)[1:-1]
+    ref = naive_bezier((0, 0), (9, 9), (2, -7), (10, 1), t)
+    np.testing.assert_allclose(c.evaluate(t), ref, atol=1e-6)
+    # a handle past the next key is cut back to the interval, keeping its slope
+    long = Curve("y", [Key(0, 0, "bezier", 0, 0.5, 1 / 3, 1.6), Key(10, 1, "bezier", 0, 0, 1 / 3, 1 / 3)])
+    cut = Curve("y", [Key(0, 0, "bezier", 0, 0.5, 1 / 3, 1.0), Key(10, 1, "bezier", 0, 0, 1 / 3, 1 / 3)])
+    np.testing.assert_allclose(long.evaluate(t), cut.evaluate(t), atol=1e-14)
 
 
 @pytest.mark.parametrize(

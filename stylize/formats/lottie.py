@@ -22,13 +22,11 @@ curves and are skipped; position keys' spatial tangents (``to``/``ti``) are
 ignored (each dimension is its own curve); both are counted in
 ``take.meta["lottie"]``.
 
-Crossing handles
-    After Effects evaluates an ease with ``o.x > i.x`` as it is (the curve
-    stays a function of time); Blender, whose evaluation
-    :meth:`stylize.model.Curve.evaluate` follows, shortens such handles.
-    ``exact=True`` splits those segments (exactly, by de Casteljau) until
-    both agree, adding keys; the default keeps the artist's keys and reports
-    the count in ``take.meta["lottie"]["crossing_handles"]``.
+Evaluation
+    An ease's handles stay inside its segment (``0 <= x <= 1``), so
+    :meth:`stylize.model.Curve.evaluate` (Blender's evaluation) gives
+    exactly After Effects' curve; ``tests/test_formats_lottie.py`` checks it
+    against a direct implementation of the ease.
 """
 
 from __future__ import annotations
@@ -82,13 +80,13 @@ def is_lottie(obj: Any) -> bool:
 
 
 class _Reader:
-    def __init__(self, path: Path, fps: float, exact: bool) -> None:
+    def __init__(self, path: Path, fps: float) -> None:
         self.path = path
         self.fps = fps
-        self.exact = exact
         self.curves: dict[str, Curve] = {}
-        self.stats = {"properties": 0, "shape_paths_skipped": 0, "spatial_tangents_ignored": 0,
-                      "crossing_handles": 0, "split_keys": 0, "time_remap_ignored": 0}  # fmt: skip
+        self.stats = dict.fromkeys(
+            ("properties", "shape_paths_skipped", "spatial_tangents_ignored", "time_remap_ignored"), 0
+        )
 
     def err(self, where: str, msg: str) -> ToonfaceError:
         return ToonfaceError(f"{where}: {msg}", path=self.path)
@@ -227,7 +225,6 @@ class _Reader:
         n = len(times)
         # per key: [interp, in_slope, out_slope, in_w, out_w, ttype]
         spec = [["bezier", 0.0, 0.0, 1 / 3, 1 / 3, "free"] for _ in range(n)]
-        pieces: dict[int, list[Key]] = {}
         for j in range(n - 1):
             kf = kfs[j]
             where = f"{label} key {j}"
@@ -247,68 +244,17 @@ class _Reader:
             spec[j + 1][3], spec[j + 1][1] = wi, (1.0 - iy) * dv / (wi * dt)
             if math.isclose(ox, oy) and math.isclose(ix, iy):
                 spec[j][5] = "linear"
-            if ox > ix:
-                self.stats["crossing_handles"] += 1
-                if self.exact:
-                    p = [(times[j], vals[j]), (times[j] + ox * dt, vals[j] + oy * dv),
-                         (times[j] + ix * dt, vals[j] + iy * dv), (times[j + 1], vals[j + 1])]  # fmt: skip
-                    inner = _split_until_monotone(p, 0)
-                    pieces[j] = inner
-                    self.stats["split_keys"] += len(inner) - 1
         keys: list[Key] = []
         for j in range(n):
             interp, s_in, s_out, w_in, w_out, tt = spec[j]
-            if j in pieces:
-                first, *inner = pieces[j]
-                # the split moves this key's out handle and the next key's in handle
-                keys.append(
-                    Key(times[j], vals[j], "bezier", s_in, first.out_slope, w_in, first.out_weight, tt)
-                )
-                keys.extend(inner[:-1])
-                last = inner[-1]
-                spec[j + 1][1], spec[j + 1][3] = last.in_slope, last.in_weight
-            else:
-                keys.append(Key(times[j], vals[j], interp, s_in, s_out, w_in, w_out, tt))
+            keys.append(Key(times[j], vals[j], interp, s_in, s_out, w_in, w_out, tt))
         try:
             return Curve(label, keys)
         except ToonfaceError as exc:
             raise ToonfaceError(str(exc), path=self.path) from None
 
 
-def _bez(p: list[tuple[float, float]], u: float) -> list[tuple[float, float]]:
-    """de Casteljau at ``u``: the left and right control polygons share the middle point."""
-
-    def lerp(a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
-        return (a[0] + u * (b[0] - a[0]), a[1] + u * (b[1] - a[1]))
-
-    a, b, c = lerp(p[0], p[1]), lerp(p[1], p[2]), lerp(p[2], p[3])
-    ab, bc = lerp(a, b), lerp(b, c)
-    m = lerp(ab, bc)
-    return [p[0], a, ab, m, bc, c, p[3]]
-
-
-def _split_until_monotone(p: list[tuple[float, float]], depth: int) -> list[Key]:
-    """Keys (first is the start key's new out side, last the end key's new in side) of a split segment."""
-    (x0, y0), (x1, y1), (x2, y2), (x3, y3) = p
-    d = x3 - x0
-    if (x1 - x0) + (x3 - x2) <= d * (1 + 1e-12) or depth >= 8:
-        wo, wi = (x1 - x0) / d, (x3 - x2) / d
-        so = (y1 - y0) / (x1 - x0) if x1 > x0 else 0.0
-        si = (y3 - y2) / (x3 - x2) if x3 > x2 else 0.0
-        return [
-            Key(x0, y0, "bezier", 0.0, so, 1 / 3, wo, "free"),
-            Key(x3, y3, "bezier", si, 0.0, wi, 1 / 3, "free"),
-        ]
-    q = _bez(p, 0.5)
-    left = _split_until_monotone(q[:4], depth + 1)
-    right = _split_until_monotone(q[3:], depth + 1)
-    mid_in, mid_out = left[-1], right[0]
-    mid = Key(mid_in.time, mid_in.value, "bezier", mid_in.in_slope, mid_out.out_slope,
-              mid_in.in_weight, mid_out.out_weight, "aligned")  # fmt: skip
-    return [*left[:-1], mid, *right[1:]]
-
-
-def read_lottie(path: str | Path, data: Any = None, exact: bool = False) -> Take:
+def read_lottie(path: str | Path, data: Any = None) -> Take:
     """Read a Lottie animation's keyed properties as curves.
 
     Parameters
@@ -316,9 +262,6 @@ def read_lottie(path: str | Path, data: Any = None, exact: bool = False) -> Take
     path : str or Path
     data : dict, optional
         The parsed JSON, when the caller has it already.
-    exact : bool
-        Split segments whose handles cross in time so that Blender-style
-        evaluation equals After Effects' (see the module docstring).
 
     Returns
     -------
@@ -332,7 +275,7 @@ def read_lottie(path: str | Path, data: Any = None, exact: bool = False) -> Take
     obj = load_json(path) if data is None else data
     if not is_lottie(obj):
         raise ToonfaceError("not a Lottie animation (no fr and layers)", path=path)
-    reader = _Reader(path, 0.0, exact)
+    reader = _Reader(path, 0.0)
     fps = reader.number(obj["fr"], "top level", "fr")
     if fps <= 0:
         raise ToonfaceError(f"frame rate fr {fps:g} must be positive", path=path)
