@@ -177,9 +177,8 @@ def condition_sentence(nk: NewmanKeuls, question: str, fixed: dict[str, object],
         )
         return out + f"; of the others, only {said}."
     bottom = v.bottom_group(rest)
-    return (
-        out + f"; {_join([_label(nk, x, others) for x in bottom])} were rated {LOW.get(question, 'lowest')}."
-    )
+    low = LOW.get(question, "lowest")
+    return out + f"; {_join([_label(nk, x, others) for x in bottom])} animations were rated {low}."
 
 
 def two_level_sentence(nk: NewmanKeuls, question: str, fixed: dict[str, object], subject: str) -> str:
