@@ -70,6 +70,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--model", type=Path, help="rating model TOML for --simulate (default: [simulation.model])"
     )
     p.add_argument("--frame-step", type=int, help="--simulate: show every n-th frame (default: the model's)")
+    p.add_argument(
+        "--realtime", action="store_true", help="--simulate at real speed (vsync, every frame, audio)"
+    )
     p.add_argument("--progress", action="store_true", help="print 'saved n/N' after every answer")
     p.add_argument("--quit-at", type=int, help=argparse.SUPPRESS)  # tests: ESC + Y at the n-th rating
 
@@ -180,7 +183,7 @@ def _run(args: argparse.Namespace) -> int:
         responder,
         fullscreen=False if (args.windowed or args.simulate) else None,
         window_size=args.window_size,
-        realtime=not args.simulate,
+        realtime=args.realtime or not args.simulate,
         frame_step=frame_step,
         progress=progress,
     )

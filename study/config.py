@@ -152,12 +152,13 @@ class PlayerOptions(BaseModel):
 
     model_config = _STRICT
 
-    backend: Literal["frames", "moviestim"] = Field(
+    backend: Literal["frames"] = Field(
         default="frames",
         description=(
-            "'frames': decode the clip with ffmpeg before the trial and flip each frame as an ImageStim "
-            "texture at the clip's fps, audio through psychopy.sound (proven in tests to reach the screen); "
-            "'moviestim': psychopy's MovieStim (black-frame regression, psychopy issue 7567)"
+            "'frames' (the only player): decode the clip with ffmpeg before the trial and flip each frame "
+            "as an ImageStim texture at the clip's fps, audio through psychopy.sound; tests prove the "
+            "frames reach the screen. MovieStim is not offered: it had a black-frame regression "
+            "(psychopy issue 7567) and decodes in real time, so it cannot skip frames for simulation"
         ),
     )
     window_size: tuple[int, int] = Field(

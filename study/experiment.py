@@ -22,6 +22,7 @@ ones that import psychopy.
 from __future__ import annotations
 
 import random
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -316,12 +317,32 @@ class Session:
         }
 
     # -- the whole session ------------------------------------------------------------------------------
+    def _check_audio(self) -> None:
+        """Blocks with sound need an audio device: a real participant's session stops here without one."""
+        with_sound = [t for t in self.schedule.trials if t.audio]
+        if not self.realtime or not with_sound:
+            return
+        if self.player.sound(with_sound[0].clip_path) is not None:
+            return
+        if self.player.audio_available is None:
+            raise ToonfaceError(
+                f"clip {with_sound[0].clip_id!r} has no audio track, but block "
+                f"{with_sound[0].block} is played with sound",
+                path=with_sound[0].clip_path,
+            )
+        msg = f"no audio device: block {with_sound[0].block} is played with sound"
+        if isinstance(self.responder, SimulatedParticipant):
+            print(f"toonface: warning: {msg}; the simulated session goes on silently", file=sys.stderr)
+            return
+        raise ToonfaceError(msg)
+
     def run(self) -> SessionResult:
         done = check_resume(self.store, self.schedule, self.info)
         self.on_disk = done
         planned = self.schedule.answers
         answered_before = set(planned[:done])
         quit_ = False
+        self._check_audio()
         try:
             if done == 0:
                 self.message(INSTRUCTIONS)

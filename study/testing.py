@@ -122,7 +122,8 @@ examples = 1
 repetitions = {repetitions}
 practice_trial = {practice}
 fullscreen = false
-fixation_duration = 0.0
+fixation_duration = {fixation}
+audio_blocks = {audio_blocks}
 
 [[study.refined_clips]]
 condition = "hmm-refined"
@@ -149,10 +150,21 @@ frame_step = 2
 
 
 def write_short_protocol(
-    path: str | Path, seed: int = 7, repetitions: int = 1, practice: bool = True
+    path: str | Path,
+    seed: int = 7,
+    repetitions: int = 1,
+    practice: bool = True,
+    fixation: float = 0.0,
+    audio_blocks: Sequence[int] = (3,),
 ) -> Path:
     """A shortened protocol for tests: 2 conditions x 2 emotions x 1 example, tiny window."""
     path = Path(path)
-    text = SHORT_PROTOCOL.format(seed=seed, repetitions=repetitions, practice=str(practice).lower())
+    text = SHORT_PROTOCOL.format(
+        seed=seed,
+        repetitions=repetitions,
+        practice=str(practice).lower(),
+        fixation=fixation,
+        audio_blocks=list(audio_blocks),
+    )
     path.write_text(text, encoding="utf-8")
     return path

@@ -243,3 +243,35 @@ def test_simulated_ratings_recover_the_model_means():
     # a person's answers are reproducible and their intercept is shared across experiments
     a = simulated_rating(model, 3, "S001", "unrefined", 5, "hmm", "anger", "cartoony")
     assert a == simulated_rating(model, 3, "S001", "unrefined", 5, "hmm", "anger", "cartoony")
+
+
+def test_schedule_cli_writes_the_conditions_file(paper_clips, tmp_path, capsys):
+    import json
+
+    from study.cli import main
+    from stylize.errors import run_cli
+
+    manifest, base = paper_clips
+    mpath = base / "manifest.json"
+    mpath.write_text(json.dumps(manifest.model_dump(by_alias=True)), encoding="utf-8")
+    protocol = tmp_path / "protocol.toml"
+    protocol.write_text("seed = 3\n", encoding="utf-8")
+    out = tmp_path / "conditions.csv"
+    argv = [
+        "schedule",
+        "--protocol",
+        str(protocol),
+        "--clips",
+        str(mpath),
+        "--participant",
+        "P05",
+        "--group",
+        "2",
+    ]
+    assert run_cli(main, [*argv, "--out", str(out)]) == 0
+    assert "120 trials, 240 answers" in capsys.readouterr().out
+    rows = list(csv.DictReader(out.open(newline="")))
+    expected = schedule_for(StudyConfig(seed=3), paper_clips, "P05", 2)
+    assert [r["clip_id"] for r in rows] == [t.clip_id for t in expected.trials]
+    assert run_cli(main, [*argv[:-1], "3"]) == 2  # group 3 does not exist
+    assert "group must be 1..2" in capsys.readouterr().err

@@ -225,3 +225,29 @@ def test_paper_session_of_240_answers_takes_under_30s(setup, tmp_path):
     df = read_responses(out / "data" / "study-toonface_subject-P01_session-1_data.csv")
     assert observed_rows(df) == expected_rows(protocol, manifest, "P01", 1)
     assert elapsed < 30, elapsed
+
+
+def test_realtime_session_with_simulated_keys(setup, tmp_path):
+    """The participant's path: vsync'ed flips, fixation time, every frame at the clip's fps."""
+    _, _, manifest = setup
+    protocol = write_short_protocol(tmp_path / "rt.toml", practice=False, fixation=0.1, audio_blocks=[])
+    out = tmp_path / "responses"
+    t0 = time.perf_counter()
+    study(*run_args(protocol, manifest, out, "P03", "--realtime"))
+    elapsed = time.perf_counter() - t0
+    df = read_responses(out / "data" / "study-toonface_subject-P03_session-1_data.csv")
+    assert observed_rows(df) == expected_rows(protocol, manifest, "P03", 1)
+    frames = (out / "frames" / "study-toonface_subject-P03_session-1_frames.csv").read_text().splitlines()[1:]
+    per_trial: dict[int, list[tuple[int, float, int]]] = {}
+    for line in frames:
+        trial, _, frame, t, dropped = line.split(",")
+        per_trial.setdefault(int(trial), []).append((int(frame), float(t), int(dropped)))
+    for trial, flips in per_trial.items():
+        shown = [f for f, _, _ in flips]
+        # every frame is either shown or counted as dropped in the response rows
+        dropped = int(df[df.trial == trial].dropped_frames.iloc[0])
+        assert dropped == sum(d for _, _, d in flips)
+        assert len(shown) + dropped == shown[-1] + 1
+        # the clip takes its duration: 8 frames at 24 fps
+        assert flips[-1][1] - flips[0][1] == pytest.approx(7 / 24, abs=0.1)
+    assert elapsed > 8 * (0.1 + 8 / 24)  # real time really passed
