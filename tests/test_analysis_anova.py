@@ -244,3 +244,29 @@ def test_live_r_reproduces_the_committed_reference(tmp_path):
         for ss_type in (3, 2):
             live = json.loads((tmp_path / f"{design['name']}_type{ss_type}.json").read_text())
             _compare(_ours(design, ss_type), live)
+
+
+def test_split_plot_published_with_sas_proc_glm():
+    # L. Winner, STA 6207 (University of Florida), example 15.2 (www.stat.ufl.edu/~winner/sta6207/sas/
+    # ex_15_2.lst): 4 treatments x 3 units each, 4 days within; SAS PROC GLM type III output
+    y = {
+        1: [[0.22, 0.56, 0.66, 0.89], [0.68, 0.91, 1.06, 0.80], [0.68, 0.45, 0.72, 0.89]],
+        2: [[2.53, 2.70, 2.10, 1.50], [2.59, 1.43, 1.35, 0.74], [0.56, 1.37, 1.87, 1.21]],
+        3: [[0.22, 0.22, 0.20, 0.11], [0.45, 0.28, 1.24, 0.86], [0.22, 0.33, 0.34, 0.20]],
+        4: [[0.22, 0.80, 0.80, 0.37], [0.22, 0.62, 0.89, 0.95], [0.22, 0.56, 0.69, 0.63]],
+    }
+    rows = [
+        {"unit": f"{trt}-{u}", "trt": trt, "day": day, "y": v}
+        for trt, units in y.items()
+        for u, vals in enumerate(units)
+        for day, v in zip((2, 4, 6, 8), vals, strict=True)
+    ]
+    t = mixed_anova(pd.DataFrame(rows), "y", "unit", ["day"], ["trt"]).set_index("effect")
+    assert t.loc["trt", "ss"] == pytest.approx(11.56497292, abs=5e-9)
+    assert t.loc["trt", "ss_error"] == pytest.approx(2.76513333, abs=5e-9)  # unit(trt)
+    assert (round(t.loc["trt", "F"], 2), round(t.loc["trt", "p"], 4)) == (11.15, 0.0031)
+    assert t.loc["day", "ss"] == pytest.approx(0.48957292, abs=5e-9)
+    assert t.loc["trt:day", "ss"] == pytest.approx(1.54563542, abs=5e-9)
+    assert t.loc["day", "ms_error"] == pytest.approx(0.13375278, abs=5e-9) and t.loc["day", "df2"] == 24
+    assert (round(t.loc["day", "F"], 2), round(t.loc["day", "p"], 4)) == (1.22, 0.3239)
+    assert (round(t.loc["trt:day", "F"], 2), round(t.loc["trt:day", "p"], 4)) == (1.28, 0.2955)
