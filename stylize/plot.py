@@ -127,7 +127,11 @@ def plot_takes(
         ax.set_title(name, loc="left", fontsize=8.5, pad=2)
         ax.tick_params(labelsize=7.5)
         ax.grid(True, lw=0.4, alpha=0.4)
-        ax.legend(fontsize=7, loc="upper right", frameon=False, ncol=min(3, len(takes)))
+        # above the panel, right of its title: never over the data
+        ax.legend(
+            fontsize=7, loc="lower right", bbox_to_anchor=(1.0, 0.98), frameon=False,
+            ncol=min(3, len(takes)), borderaxespad=0.0, handlelength=1.5,
+        )  # fmt: skip
         for side in ("top", "right"):
             ax.spines[side].set_visible(False)
     axes[-1].set_xlabel("time (s)", fontsize=8.5)

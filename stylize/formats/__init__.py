@@ -8,6 +8,7 @@ extension           read      write  module
 ``.anim``           yes       yes    :mod:`.maya` (Maya animImportExport 1.1)
 ``.gltf``/``.glb``  yes       yes    :mod:`.gltf`, :mod:`.gltf_write` (glTF 2.0 animation)
 ``.vrma``           yes       yes    as ``.glb`` (VRM animation)
+``.fbx``            yes       no     :mod:`.fbx` (FBX ASCII animation curves)
 ==================  ========  =====  ==========================================
 
 :func:`read_take` and :func:`write_take` are the two calls other stages use;
@@ -33,6 +34,7 @@ _READERS: dict[str, tuple[str, str]] = {
     ".gltf": ("stylize.formats.gltf", "read_gltf"),
     ".glb": ("stylize.formats.gltf", "read_gltf"),
     ".vrma": ("stylize.formats.gltf", "read_gltf"),
+    ".fbx": ("stylize.formats.fbx", "read_fbx"),
     "_lottie": ("stylize.formats.lottie", "read_lottie"),
 }
 _WRITERS: dict[str, tuple[str, str]] = {
