@@ -32,7 +32,7 @@ import bpy
 
 from render import action as A
 from render import scene as S
-from render.encode import check_wav, encode_mp4
+from render.encode import check_wav, encode_mp4, readable
 from render.rig import Rig, load_rig
 from render.timing import clip_frame_times
 from stylize.atomic import atomic_path
@@ -154,6 +154,7 @@ def render_clip(spec: dict[str, Any], settings: S.RenderSettings) -> dict[str, A
         fps = settings.fps or take.fps
         with atomic_path(out) as tmp:
             encode_mp4(frames_dir / "f_%05d.png", n, fps, tmp, spec.get("audio"))
+        readable(out)
         if spec.get("keep_frames"):
             keep = Path(spec["keep_frames"])
             keep.mkdir(parents=True, exist_ok=True)
@@ -202,6 +203,7 @@ def run_export(job: dict[str, Any]) -> list[dict[str, Any]]:
         _, _, info = setup(job, _settings(job.get("render", {})))
         with atomic_path(out) as tmp:
             bpy.ops.wm.save_as_mainfile(filepath=str(tmp), copy=True, compress=False)
+        readable(out)
         return [{"ok": True, "path": str(out), **info}]
     except ToonfaceError as exc:
         return [{"ok": False, "error": str(exc)}]

@@ -11,7 +11,7 @@ from __future__ import annotations
 import subprocess
 from pathlib import Path
 
-from render.encode import _tool, probe
+from render.encode import _tool, probe, readable
 from stylize.atomic import atomic_path
 from stylize.errors import ToonfaceError
 
@@ -64,4 +64,5 @@ def compare_videos(videos: list[str | Path], out: str | Path, labels: list[str] 
         if proc.returncode != 0:
             msg = (proc.stderr.strip().splitlines() or ["unknown error"])[-1]
             raise ToonfaceError(f"ffmpeg could not stack the clips: {msg}", path=out)
+    readable(out)
     return out

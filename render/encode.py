@@ -8,6 +8,7 @@ video's duration so both streams end together.
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 from fractions import Fraction
@@ -22,6 +23,13 @@ def _tool(name: str) -> str:
     if exe is None:
         raise ToonfaceError(f"{name} is not installed (apt-get install ffmpeg)")
     return exe
+
+
+def readable(path: str | Path) -> None:
+    """Give a finished output the usual permissions (temporary files are created 0600)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, 0o666 & ~umask)
 
 
 def rate(fps: float) -> str:

@@ -6,15 +6,10 @@ A :class:`~stylize.model.Curve` key becomes one Blender keyframe: ``co`` is
 neighbouring interval), both handle types are ``FREE`` so Blender keeps them
 as written, and the interpolation is the key's (CONSTANT/LINEAR/BEZIER).
 
-Overlapping handles
-    When a segment's two handles together reach further (in time) than the
-    segment, :meth:`Curve.evaluate` shortens both in proportion; Blender 5
-    instead clamps each handle to the segment length on its own
-    (``BKE_fcurve_correct_bezpart``) and so plays another curve (up to 0.1
-    apart on random keys; measured in ``tests/test_render_blender.py``).
-    :func:`fcurve_arrays` therefore writes such handles already shortened in
-    proportion: Blender then needs no correction and plays exactly the curve
-    the model evaluates.  The recorded keys keep the original weights.
+Handles are written as :meth:`Curve.handles` gives them, also where two
+handles overlap in time: :meth:`Curve.evaluate` follows Blender 5's own
+evaluation there (each handle clamped alone, first crossing), checked in
+``tests/test_render_blender.py`` against ``FCurve.evaluate``.
 
 Blender stores keyframe coordinates as 32-bit floats.  So that a take comes
 back from Blender to 1e-9, :func:`curve_record` keeps the float64 keys next to
@@ -54,14 +49,6 @@ def fcurve_arrays(curve: Curve) -> dict[str, NDArray[Any]]:
     n = len(curve)
     left, right = curve.handles()
     co = np.column_stack([curve.times, curve.values])
-    for i in range(n - 1):  # shorten overlapping handles as Curve.evaluate does (see module doc)
-        d = co[i + 1, 0] - co[i, 0]
-        a = right[i, 0] - co[i, 0]
-        b = co[i + 1, 0] - left[i + 1, 0]
-        if a + b > d and a + b > 0:
-            fac = d / (a + b)
-            right[i] = co[i] + fac * (right[i] - co[i])
-            left[i + 1] = co[i + 1] + fac * (left[i + 1] - co[i + 1])
     interp = np.array([BLENDER_INTERPOLATION.index(k.interpolation.upper()) for k in curve.keys], int)
     free = np.zeros(n, int)
     return {

@@ -79,7 +79,7 @@ def _node_world(world: bpy.types.World) -> None:
     bg = world.node_tree.nodes.get("Background")
     if bg is not None:
         bg.inputs[0].default_value = (*BACKGROUND, 1.0)
-        bg.inputs[1].default_value = 1.0
+        bg.inputs[1].default_value = 0.45
 
 
 def _node_material(mat: bpy.types.Material) -> None:
@@ -92,7 +92,7 @@ def _node_material(mat: bpy.types.Material) -> None:
 
 
 def _lights(scene: bpy.types.Scene) -> None:
-    for name, loc, energy in (("Key", (-3.5, -5.0, 4.0), 900.0), ("Fill", (4.0, -4.0, 1.0), 350.0)):
+    for name, loc, energy in (("Key", (-3.5, -5.0, 4.0), 250.0), ("Fill", (4.0, -4.0, 1.0), 90.0)):
         if name in bpy.data.objects:
             continue
         light = bpy.data.lights.new(name, "AREA")

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from PIL import Image, ImageDraw, ImageFont
 
+from render.encode import readable
 from stylize.atomic import atomic_path
 from stylize.errors import ToonfaceError
 
@@ -101,4 +102,5 @@ def contact_sheet(
     out = Path(out)
     with atomic_path(out) as tmp:
         sheet.save(tmp, format="PNG")
+    readable(out)
     return out

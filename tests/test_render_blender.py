@@ -230,6 +230,7 @@ def test_cli_exits_2_naming_the_failed_clip_and_executor_runs_batches(
 
     from render.cli import main
     from render.clips import render_clips
+    from render.encode import probe
     from stylize.errors import run_cli
 
     d = rendered["dir"]
@@ -243,9 +244,21 @@ def test_cli_exits_2_naming_the_failed_clip_and_executor_runs_batches(
     err = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("toonface: error")]
     assert len(err) == 1 and "2 clip(s) failed" in err[0] and "'no-rig'" in err[0]
     assert not list((d / "bad").glob("*.mp4"))
+    # a clip rate below the take's (60 fps mocap at 30 fps), batches sent through an executor
+    doc["render"]["fps"] = 30.0
+    doc["clips"] = [
+        c for c in json.loads((d / "stimuli.json").read_text())["clips"] if c["clip_id"] == "mocap-audio"
+    ]
+    doc["clips"][0]["clip_id"] = "mocap-30fps"
+    doc["clips"].append({**doc["clips"][0], "clip_id": "no-wav", "audio": "missing.wav"})
+    (d / "resample.json").write_text(json.dumps(doc), encoding="utf-8")
     with ThreadPoolExecutor(2) as pool:  # anything with .submit(fn, *args) -> future
-        s = render_clips(d / "bad.json", d / "bad2", jobs=2, progress=False, executor=pool)
-    assert sorted(f.clip_id for f in s.failed) == ["no-rig", "no-wav"] and s.clips == []
+        s = render_clips(d / "resample.json", d / "resampled", jobs=2, progress=False, executor=pool)
+    assert [f.clip_id for f in s.failed] == ["no-wav"]
+    (clip,) = s.clips
+    v = next(st for st in probe(clip["path"])["streams"] if st["codec_type"] == "video")
+    assert clip["frames"] == int(v["nb_read_frames"]) == 6  # frames 0, 2, ..., 10 of the 12-frame take
+    assert v["r_frame_rate"] == "30/1"
 
 
 def test_keys_round_trip_through_a_saved_blend(tmp_path: Path) -> None:

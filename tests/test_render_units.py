@@ -105,17 +105,16 @@ def test_handles_invert_to_slopes_and_weights(seed: int) -> None:
 
 
 @pytest.mark.parametrize("seed", range(3))
-def test_overlapping_handles_are_written_shortened_to_the_same_curve(seed: int) -> None:
-    """Handles reaching past each other are written pre-shortened; the curve is unchanged."""
+def test_overlapping_handles_are_written_as_the_take_has_them(seed: int) -> None:
+    """No resampling, no correction: the F-curve holds the take's own handles (Blender evaluates them)."""
     c = _random_curve(np.random.default_rng(seed), 15, max_weight=0.9)
+    left, right = c.handles()
     arr = K.fcurve_arrays(c)
-    co, hl, hr = (arr[k].reshape(-1, 2) for k in ("co", "handle_left", "handle_right"))
-    reach = (hr[:-1, 0] - co[:-1, 0]) + (co[1:, 0] - hl[1:, 0])
-    assert np.all(reach <= np.diff(co[:, 0]) * (1 + 1e-12))  # Blender will not clamp any handle
+    np.testing.assert_array_equal(arr["handle_left"], left.ravel())
+    np.testing.assert_array_equal(arr["handle_right"], right.ravel())
     interp = [K.BLENDER_INTERPOLATION[i] for i in arr["interpolation"]]
     back = K.curve_from_fcurve(c.name, arr["co"], arr["handle_left"], arr["handle_right"], interp)
-    t = np.linspace(c.start, c.end, 2001)
-    np.testing.assert_allclose(back.evaluate(t), c.evaluate(t), atol=1e-9)
+    _assert_same_keys(c, back, 1e-9)
 
 
 def test_float32_storage_comes_back_exact_only_through_the_record() -> None:
