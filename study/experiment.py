@@ -47,7 +47,8 @@ from study.screens import (
 from study.store import ResponseStore, software_versions
 from stylize.errors import ToonfaceError
 
-RATING_KEYS = [str(i) for i in range(1, 8)]
+# the number row and the keypad (pyglet names keypad keys num_1 .. num_7)
+RATING_KEYS = [str(i) for i in range(1, 8)] + [f"num_{i}" for i in range(1, 8)]
 ProgressCallback = Callable[[int, int], None]
 
 
@@ -119,7 +120,8 @@ class SimulatedParticipant(Responder):
                 trial.emotion,
                 question or "",
             )
-            self._press(str(rating))
+            # even trials on the keypad: both key sets a participant may use go through the session
+            self._press(f"num_{rating}" if trial.trial % 2 == 0 else str(rating))
         elif screen == "confirm":
             self._press("y")
         else:
@@ -286,7 +288,7 @@ class Session:
             key, onset, t = self._wait(screen.draw, RATING_KEYS, "rating", trial if record else None, q)
             if not record:
                 continue
-            self.store.append_answer(self._row(trial, q, int(key), onset, t, log.dropped))
+            self.store.append_answer(self._row(trial, q, int(key[-1]), onset, t, log.dropped))
             self.on_disk += 1
             if self.progress is not None:
                 self.progress(self.on_disk, self.schedule.n_answers)

@@ -228,6 +228,10 @@ def simulate_participants(
             lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
             err = [ln for ln in lines if "error" in ln.lower()] or lines
             return f"participant {person.participant}: {err[-1] if err else f'exit {proc.returncode}'}"
+        print(
+            f"toonface study simulate: {person.participant} done ({_rows(path)}/{want} answers)",
+            file=sys.stderr,
+        )
         return None
 
     with ThreadPoolExecutor(max_workers=jobs) as pool:
