@@ -32,7 +32,7 @@ from stylize.coverage import Coverage
 from stylize.errors import ToonfaceError
 from stylize.matchers import MATCHERS, make_queries, motion_curve
 from stylize.model import Curve, Database, Take
-from stylize.segmentation import ExampleSegment, segment_dictionary
+from stylize.segmentation import ExampleSegment, sample_curve, segment_dictionary
 from stylize.warping import assemble
 
 METHODS = ("distance", "sax", "hmm")
@@ -147,7 +147,7 @@ def _figures(before: list[Curve], after: list[Curve], matches: int, seconds: flo
     k_out = sum(len(c) for c in after)
     sq, n, mx = 0.0, 0, 0.0
     for b, a in zip(before, after, strict=True):
-        d = a.evaluate(b.times) - b.values
+        d = sample_curve(a, b.times) - b.values
         sq += float(d @ d)
         n += d.size
         mx = max(mx, float(np.abs(d).max()) if d.size else 0.0)
@@ -163,7 +163,10 @@ def _figures(before: list[Curve], after: list[Curve], matches: int, seconds: flo
 
 
 def _check_paa(segments: list[ExampleSegment], fps: float, scale: float, paa: int) -> None:
-    sg = min(segments, key=lambda sg: sg.span_frames(fps, scale))
+    usable = [sg for sg in segments if sg.span_frames(fps, scale) >= 2]  # shorter ones make no query
+    if not usable:
+        return
+    sg = min(usable, key=lambda sg: sg.span_frames(fps, scale))
     m = sg.span_frames(fps, scale) + 1
     if paa > m:
         raise ToonfaceError(
@@ -196,6 +199,8 @@ def stylize_curve(
         cov = Coverage(motion.n, threshold=float(params.threshold), search=params.search)
         matcher = MATCHERS[method]
         kw = params.as_dict()
+        if method == "sax":
+            kw["cache"] = {}
         tables: dict = {}
         for c0 in range(0, len(segments), CHUNK):
             gap = cov.largest_gap()

@@ -48,6 +48,7 @@ from numpy.typing import NDArray
 from stylize.errors import ToonfaceError
 from stylize.matchers import Match, MotionCurve
 from stylize.model import NONWEIGHTED, Curve, Key
+from stylize.segmentation import sample_curve
 
 
 def hermite(
@@ -105,7 +106,7 @@ def warp_segment(
     s, e = match.start, match.end
     target = motion.smooth
     if amplitude == "fit":
-        w = Curve(motion.name, keys).evaluate(t0 + np.arange(s, e + 1))
+        w = sample_curve(Curve(motion.name, keys), t0 + np.arange(s, e + 1.0))
         var = float(np.var(w))
         g = 1.0
         if var > 1e-12 * max(motion.range, 1e-12) ** 2:

@@ -65,7 +65,7 @@ def znorm(x: NDArray[np.float64], flat: float) -> NDArray[np.float64]:
     return np.zeros_like(x) if sd < flat else (x - x.mean()) / sd
 
 
-def paa(x: NDArray[np.float64], w: int) -> NDArray[np.float64]:
+def paa_of(x: NDArray[np.float64], w: int) -> NDArray[np.float64]:
     """Piecewise aggregate approximation: ``w`` means of equal (fractional) length."""
     n = x.size
     c = np.concatenate([[0.0], np.cumsum(x)])
@@ -81,11 +81,24 @@ def _cum_at(c: NDArray[np.float64], x: NDArray[np.float64], pos: NDArray[np.floa
 
 def sax_word(x: NDArray[np.float64], w: int, alphabet: int, flat: float) -> NDArray[np.int64]:
     """The SAX word (symbols 0..a-1) of a series: z-normalise, PAA, discretise."""
-    return np.searchsorted(breakpoints(alphabet), paa(znorm(x, flat), w), side="right")
+    return np.searchsorted(breakpoints(alphabet), paa_of(znorm(x, flat), w), side="right")
 
 
-def window_words(p: NDArray[np.float64], m: int, w: int, alphabet: int, flat: float) -> NDArray[np.int64]:
-    """SAX words of every length-``m`` window of ``p`` (shape (n - m + 1, w)), vectorised."""
+def paa_rows(x: NDArray[np.float64], w: int) -> NDArray[np.float64]:
+    """:func:`paa_of` of every row of ``x``."""
+    n = x.shape[1]
+    c = np.concatenate([np.zeros((x.shape[0], 1)), np.cumsum(x, axis=1)], axis=1)
+    pos = np.arange(w + 1) * (n / w)
+    j = np.minimum(np.floor(pos).astype(np.int64), n - 1)
+    cum = c[:, j] + (pos - j)[None, :] * x[:, j]
+    return np.diff(cum, axis=1) * (w / n)
+
+
+def window_words(p: NDArray[np.float64], m: int, w: int, alphabet: int, flat: float, stats: bool = False):
+    """SAX words of every length-``m`` window of ``p`` (shape (n - m + 1, w)), vectorised.
+
+    With ``stats=True`` returns ``(words, window means, window standard deviations)``.
+    """
     n = p.size
     nwin = n - m + 1
     c = np.concatenate([[0.0], np.cumsum(p)])
@@ -98,7 +111,8 @@ def window_words(p: NDArray[np.float64], m: int, w: int, alphabet: int, flat: fl
     flat_win = sd < flat
     z = (cells - mean[:, None]) / np.where(flat_win, 1.0, sd)[:, None]
     z[flat_win] = 0.0
-    return np.searchsorted(breakpoints(alphabet), z, side="right")
+    words = np.searchsorted(breakpoints(alphabet), z, side="right")
+    return (words, mean, sd) if stats else words
 
 
 def mindist(
@@ -117,9 +131,13 @@ def profiles(
     alphabet: int = 5,
     paa: int = 4,
     threshold: float = 0.45,
+    cache: dict | None = None,
     **_: object,
 ) -> list[Profile]:
     """SAX profiles of every query (module docstring).
+
+    Queries of equal length are handled together; ``cache`` (a dict, per
+    motion curve) keeps the windows' SAX words between calls.
 
     Returns
     -------
@@ -129,34 +147,40 @@ def profiles(
         inf), ``tiebreak`` = ``MINDIST / sqrt(n)``.
     """
     breakpoints(alphabet)  # validates
+    table = sax_table(alphabet)
     p = motion.p
     flat = FLAT * motion.range
-    words_cache: dict[int, NDArray[np.int64]] = {}
-    view_cache: dict[int, tuple] = {}
-    out = []
-    for qq in queries:
-        m = qq.m
-        if paa > m:
-            raise ToonfaceError(f"SAX: w={paa} PAA segments is more than the {m} samples of a segment")
-        if m not in words_cache:
-            words_cache[m] = window_words(p, m, paa, alphabet, flat)
-        md = mindist(sax_word(qq.q, paa, alphabet, flat), words_cache[m], m, alphabet) / np.sqrt(m)
-        dist = np.full(md.size, np.inf)
-        cand = np.flatnonzero(md <= threshold)
-        if cand.size:  # exact distance only where the lower bound lets a window through
-            if m not in view_cache:
-                win = sliding_window_view(p, m)
-                mu = win.mean(axis=1)
-                sd = win.std(axis=1)
-                view_cache[m] = (win, mu, sd)
-            win, mu, sd = view_cache[m]
-            zq = znorm(qq.q, flat)
-            wc = win[cand]
-            fl = sd[cand] < flat
-            zw = (wc - mu[cand, None]) / np.where(fl, 1.0, sd[cand])[:, None]
+    cache = {} if cache is None else cache
+    by_m: dict[int, list[int]] = {}
+    for i, qq in enumerate(queries):
+        if paa > qq.m:
+            raise ToonfaceError(f"SAX: w={paa} PAA segments is more than the {qq.m} samples of a segment")
+        by_m.setdefault(qq.m, []).append(i)
+    out: list[Profile | None] = [None] * len(queries)
+    for m, idx in by_m.items():
+        key = ("sax", m, paa, alphabet, flat)
+        if key not in cache:
+            cache[key] = window_words(p, m, paa, alphabet, flat, stats=True)
+        words, mu, sd = cache[key]
+        win = sliding_window_view(p, m)
+        Q = np.stack([queries[i].q for i in idx])
+        qmu, qsd = Q.mean(axis=1, keepdims=True), Q.std(axis=1, keepdims=True)
+        qflat = qsd[:, 0] < flat
+        ZQ = (Q - qmu) / np.where(qflat[:, None], 1.0, qsd)
+        ZQ[qflat] = 0.0
+        qwords = np.searchsorted(breakpoints(alphabet), paa_rows(ZQ, paa), side="right")
+        cells = table[qwords[:, None, :], words[None, :, :]]
+        md = np.sqrt(m / paa) * np.sqrt(np.sum(cells * cells, axis=2)) / np.sqrt(m)
+        dist = np.full(md.shape, np.inf)
+        b, r = np.nonzero(md <= threshold)
+        if b.size:  # exact distance only where the lower bound lets a window through
+            fl = sd[r] < flat
+            zw = (win[r] - mu[r, None]) / np.where(fl, 1.0, sd[r])[:, None]
             zw[fl] = 0.0
-            ed = np.sqrt(np.sum((zw - zq[None, :]) ** 2, axis=1) / m)
-            dist[cand] = np.where(ed <= threshold, ed, np.inf)
-        starts = np.arange(md.size)
-        out.append(Profile(qq, starts, starts + qq.span, dist, md))
-    return out
+            ed = np.sqrt(np.sum((zw - ZQ[b]) ** 2, axis=1) / m)
+            dist[b, r] = np.where(ed <= threshold, ed, np.inf)
+        starts = np.arange(md.shape[1])
+        for row, i in enumerate(idx):
+            qq = queries[i]
+            out[i] = Profile(qq, starts, starts + qq.span, dist[row], md[row])
+    return [pr for pr in out if pr is not None]

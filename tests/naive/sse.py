@@ -27,10 +27,10 @@ def sse_scan(p, q, offset="mean"):
 
 
 def best_match(p, queries, offset="mean"):
-    """(query index, start, sse) of the smallest SSE over all queries and windows."""
+    """(query index, start, sse / n) of the smallest mean squared error over all queries and windows."""
     best = (None, None, float("inf"))
     for i, q in enumerate(queries):
         for r, e in enumerate(sse_scan(p, q, offset)):
-            if e < best[2]:
-                best = (i, r, e)
+            if e / len(q) < best[2]:
+                best = (i, r, e / len(q))
     return best

@@ -1,0 +1,62 @@
+"""Distance matcher: the FFT SSE profile against the brute-force scan (tests/naive/sse.py)."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from stylize.coverage import cover
+from stylize.matchers import MotionCurve, Query, distance
+from stylize.model import Curve, Key
+from stylize.segmentation import ExampleSegment
+from tests.naive import sse as naive
+
+
+def _motion(p):
+    p = np.asarray(p, float)
+    return MotionCurve("x", p, 60.0, 0.0, p, np.gradient(p), np.gradient(np.gradient(p)))
+
+
+def _query(q, span=None):
+    q = np.asarray(q, float)
+    parent = Curve("x", [Key(float(i), float(v)) for i, v in enumerate(q)])
+    seg = ExampleSegment("x", "rand", 0, q.size - 1, 60.0, parent)
+    return Query(seg, q.size - 1, q)
+
+
+@pytest.mark.parametrize("offset", ["mean", "start", "none"])
+def test_fft_profile_equals_brute_force(offset):
+    rng = np.random.default_rng(11)
+    for trial in range(6):
+        p = np.cumsum(rng.normal(size=int(rng.integers(40, 200)))) + rng.normal(0, 5)
+        qs = [np.cumsum(rng.normal(size=int(rng.integers(3, 40)))) for _ in range(5)]
+        motion = _motion(p)
+        profs = distance.profiles(motion, [_query(q) for q in qs], offset=offset)
+        for q, pr in zip(qs, profs, strict=True):
+            ref = naive.sse_scan(p, q, offset)
+            got = (pr.dist * motion.range) ** 2 * q.size
+            np.testing.assert_allclose(got, ref, rtol=1e-8, atol=1e-8 * (1 + ref.max()))
+            assert int(np.argmin(got)) == int(np.argmin(ref))
+        # the accepted match (best over all queries, one segment each) is the brute-force argmin
+        best = naive.best_match(p, qs, offset)
+        lone = [[pr] for pr in profs]
+        picks = [cover(p.size, g, threshold=np.inf)[0] for g in lone]
+        d = [m.distance for m in picks]
+        i = int(np.argmin(d))
+        assert (i, picks[i].start) == best[:2], trial
+
+
+def test_cover_is_longest_first_and_never_overlaps():
+    rng = np.random.default_rng(5)
+    p = np.cumsum(rng.normal(size=300))
+    qs = [p[40:140] + rng.normal(0, 0.01, 100), p[150:190].copy(), p[10:40].copy(), p[100:130].copy()]
+    profs = distance.profiles(_motion(p), [_query(q) for q in qs])
+    ms = cover(p.size, profs, threshold=0.05)
+    assert ms[0].start in (39, 40, 41) or any(m.start in (39, 40, 41) for m in ms)
+    spans = sorted((m.start, m.end) for m in ms)
+    for (_a0, a1), (b0, _) in itertools.pairwise(spans):
+        assert b0 >= a1
+    # the two later queries overlap the first match's span: they cannot land inside it
+    assert all(not (40 < m.start < 139) for m in ms if m.end - m.start < 99)

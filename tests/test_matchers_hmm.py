@@ -1,0 +1,66 @@
+"""HMM-Viterbi matcher: the banded batch Viterbi against the full O(n M^2) one (tests/naive/viterbi.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from stylize.matchers import hmm
+from tests.naive import viterbi as naive
+from tests.test_matchers_distance import _motion, _query
+
+
+def _random_problem(rng, m, n):
+    p = np.cumsum(rng.normal(size=m))
+    phi_p = rng.normal(size=(m, 3))
+    q = np.cumsum(rng.normal(size=n))
+    phi_q = rng.normal(size=(n, 3))
+    return phi_p, p, phi_q, q
+
+
+def test_full_band_is_the_exact_viterbi():
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        m = int(rng.integers(8, 30))
+        chains = [_random_problem(rng, m, int(rng.integers(2, 8))) for _ in range(3)]
+        phi_p, p = chains[0][0], chains[0][1]
+        phi_q = [c[2] for c in chains]
+        q = [c[3] for c in chains]
+        lam = rng.uniform(0.3, 3, size=3)
+        cost, start, back = hmm.viterbi_batch(phi_p, p, phi_q, q, lam, band=m - 1)
+        for s in range(3):
+            ref_cost, ref_paths = naive.viterbi(phi_p, p, phi_q[s], q[s], lam[s])
+            np.testing.assert_allclose(cost[s], ref_cost, rtol=1e-12, atol=1e-12)
+            for end in range(m):
+                if ref_paths[end] is None:
+                    assert not np.isfinite(cost[s][end])
+                    continue
+                assert list(back(s, end)) == ref_paths[end]
+                assert start[s][end] == ref_paths[end][0]
+
+
+def test_a_narrow_band_costs_no_less_and_paths_are_monotonic():
+    rng = np.random.default_rng(9)
+    phi_p, p, phi_q, q = _random_problem(rng, 40, 10)
+    full, _, _ = hmm.viterbi_batch(phi_p, p, [phi_q], [q], np.ones(1), band=39)
+    narrow, start, back = hmm.viterbi_batch(phi_p, p, [phi_q], [q], np.ones(1), band=3)
+    assert np.all(narrow[0] >= full[0] - 1e-12)
+    for end in np.flatnonzero(np.isfinite(narrow[0])):
+        path = back(0, int(end))
+        d = np.diff(path)
+        assert np.all((d >= 1) & (d <= 3)) and path[0] == start[0][end]
+
+
+def test_profiles_find_a_planted_stretched_copy():
+    rng = np.random.default_rng(2)
+    t = np.linspace(0, 1, 41)
+    q = np.sin(2 * np.pi * t) * 0.5  # the example segment, 40 frames
+    p = np.cumsum(rng.normal(0, 0.01, 200))
+    planted = np.sin(2 * np.pi * np.linspace(0, 1, 61)) * 0.5  # stretched 1.5x, at frame 100
+    p[100:161] = planted + p[100]
+    p[161:] += planted[-1]
+    motion = _motion(p)
+    pr = hmm.profiles(motion, [_query(q)], band=4, hmm_step=2, feature_frames=4.0, lam=1.0)[0]
+    end = int(np.argmin(pr.dist))
+    assert abs(end - 160) <= 2 and abs(int(pr.starts[end]) - 100) <= 2
+    tau, frames = pr.time_map(end)
+    assert np.all(np.diff(frames) > 0) and np.all(np.diff(tau) > 0)

@@ -1,0 +1,67 @@
+"""SAX matcher against the textbook one-window-at-a-time SAX (tests/naive/sax.py)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from stylize.errors import ToonfaceError
+from stylize.matchers import sax
+from tests.naive import sax as naive
+from tests.test_matchers_distance import _motion, _query
+
+
+@pytest.mark.parametrize("a", range(3, 11))
+def test_breakpoints_and_table_match_the_textbook(a):
+    np.testing.assert_allclose(sax.breakpoints(a), naive.breakpoints(a), atol=1e-12)
+    ref = np.array([[naive.cell(r, c, a) for c in range(a)] for r in range(a)])
+    np.testing.assert_allclose(sax.sax_table(a), ref, atol=1e-12)
+
+
+def test_alphabet_out_of_range_is_a_project_error():
+    for a in (2, 11):
+        with pytest.raises(ToonfaceError, match=r"3\.\.10"):
+            sax.breakpoints(a)
+
+
+def test_window_words_equal_textbook_words():
+    rng = np.random.default_rng(3)
+    for _ in range(4):
+        p = np.cumsum(rng.normal(size=120))
+        m, w, a = int(rng.integers(8, 40)), int(rng.integers(2, 8)), int(rng.integers(3, 11))
+        fast = sax.window_words(p, m, w, a, 0.01)
+        for r in range(0, p.size - m + 1, 7):
+            assert list(fast[r]) == naive.word(p[r : r + m], w, a, 0.01)
+            assert list(sax.sax_word(p[r : r + m], w, a, 0.01)) == naive.word(p[r : r + m], w, a, 0.01)
+
+
+def test_profiles_equal_the_textbook_profile():
+    rng = np.random.default_rng(8)
+    for _ in range(4):
+        p = np.cumsum(rng.normal(size=int(rng.integers(60, 150))))
+        motion = _motion(p)
+        qs = [np.cumsum(rng.normal(size=int(rng.integers(10, 40)))) for _ in range(3)]
+        w, a, thr = int(rng.integers(2, 9)), int(rng.integers(3, 11)), float(rng.uniform(0.4, 1.0))
+        profs = sax.profiles(motion, [_query(q) for q in qs], alphabet=a, paa=w, threshold=thr)
+        for q, pr in zip(qs, profs, strict=True):
+            dist, tie = naive.profile(p, q, w, a, sax.FLAT * motion.range, thr)
+            np.testing.assert_allclose(pr.dist, dist, rtol=1e-9, atol=1e-12)
+            np.testing.assert_allclose(pr.tiebreak, tie, rtol=1e-9, atol=1e-12)
+            if np.isfinite(dist).any():
+                assert int(np.argmin(pr.dist)) == int(np.argmin(dist))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(6, 60), st.integers(1, 8), st.integers(3, 10))
+def test_mindist_lower_bounds_the_znormalized_distance(seed, n, w, a):
+    w = min(w, n)
+    rng = np.random.default_rng(seed)
+    x, y = rng.normal(size=n).cumsum(), rng.normal(size=n).cumsum()
+    md = naive.mindist(naive.word(x, w, a, 1e-9), naive.word(y, w, a, 1e-9), n, a)
+    zx, zy = naive.znorm(list(x), 1e-9), naive.znorm(list(y), 1e-9)
+    ed = math.sqrt(sum((u - v) ** 2 for u, v in zip(zx, zy, strict=True)))
+    assert md <= ed + 1e-9

@@ -1,0 +1,96 @@
+"""Segmentation: the dictionary of example segments (paper, "Example Curve Segmentation")."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stylize.errors import ToonfaceError
+from stylize.examples import keyed_take
+from stylize.model import Curve, Database, Key
+from stylize.segmentation import curve_table, sample_curve, segment_curve, segment_dictionary
+
+
+@pytest.fixture(scope="module")
+def example():
+    return keyed_take("anger", 3, 20)
+
+
+def test_segments_keep_their_keys_rebased_to_zero(example):
+    c = example["browDownLeft"]
+    segs = segment_curve(c, k=3, fps=30)
+    assert segs[0].first == 0 and segs[0].last == len(c) - 1  # the whole curve first
+    for s in segs:
+        assert s.n_keys >= 3
+        assert s.keys[0].time == 0.0
+        orig = c.keys[s.first : s.last + 1]
+        assert [k.time - orig[0].time for k in orig] == [k.time for k in s.keys]
+        assert [k.value for k in orig] == [k.value for k in s.keys]
+        assert [(k.in_slope, k.out_slope, k.tangent_type) for k in orig] == [
+            (k.in_slope, k.out_slope, k.tangent_type) for k in s.keys
+        ]
+
+
+def test_children_partition_their_parent_at_a_shared_key(example):
+    c = example["jawOpen"]
+    k = 3
+    segs = segment_curve(c, k=k, fps=30)
+    spans = {(s.first, s.last) for s in segs}
+    for lo, hi in spans:
+        kids = [(a, b) for a, b in spans if a == lo and b < hi]
+        if hi - lo + 1 >= 2 * k - 1:
+            (_a, b) = max(kids)  # the left child
+            assert (b, hi) in spans
+        else:
+            assert not kids
+
+
+def test_salient_split_is_at_the_key_farthest_from_the_chord():
+    v = [0.0, 0.1, 0.2, 0.9, 0.4, 0.5, 0.6]
+    c = Curve("x", [Key(float(i * 4), val) for i, val in enumerate(v)])
+    segs = segment_curve(c, k=2, split="salient")
+    assert (segs[1].first, segs[1].last) == (0, 3)
+    mid = segment_curve(c, k=2, split="middle")
+    assert (mid[1].first, mid[1].last) == (0, 3)  # (0+6)//2 as well; now make them differ
+    v2 = [0.0, 0.9, 0.2, 0.3, 0.4, 0.5, 0.6]
+    c2 = Curve("x", [Key(float(i * 4), val) for i, val in enumerate(v2)])
+    assert (segment_curve(c2, k=2)[1].first, segment_curve(c2, k=2)[1].last) == (0, 1)
+    assert segment_curve(c2, k=2, split="middle")[1].last == 3
+
+
+def test_dictionary_is_longest_first_and_filters_emotion():
+    db = Database([keyed_take("anger", 1, 8), keyed_take("happiness", 1, 8)])
+    segs = segment_dictionary(db, "mouthSmileLeft", k=3)
+    d = [s.seconds() for s in segs]
+    assert d == sorted(d, reverse=True)
+    assert {s.source for s in segs} == {"example-anger-1", "example-happiness-1"}
+    only = segment_dictionary(db, "mouthSmileLeft", k=3, emotion="happiness")
+    assert {s.source for s in only} == {"example-happiness-1"}
+
+
+def test_bad_k_and_short_curves_are_project_errors():
+    c = Curve("x", [Key(0.0, 0.0), Key(5.0, 1.0)])
+    with pytest.raises(ToonfaceError, match="fewer than"):
+        segment_curve(c, k=3)
+    with pytest.raises(ToonfaceError, match="at least 2"):
+        segment_curve(c, k=1)
+    db = Database([Take_of(c)])
+    assert segment_dictionary(db, "x", k=3, skip_short=True) == []
+
+
+def Take_of(c):
+    from stylize.model import Take
+
+    return Take({c.name: c}, fps=30)
+
+
+def test_fast_sampling_agrees_with_the_model_evaluation(example):
+    rng = np.random.default_rng(0)
+    for name in ("eyeBlinkLeft", "headYaw", "mouthSmileRight"):
+        c = example[name]
+        t = rng.uniform(c.start - 2, c.end + 2, 3000)
+        ref = c.evaluate(t)
+        assert np.abs(sample_curve(c, t) - ref).max() < 1e-9
+        x, y = curve_table(c, 32)
+        assert np.all(np.diff(x) >= 0)
+        assert np.abs(np.interp(t, x, y) - ref).max() < 1e-3 * max(np.ptp(c.values), 1e-3)

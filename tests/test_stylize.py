@@ -1,0 +1,108 @@
+"""The whole stylizer on the real Live Link take against the embedded example database."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from data_schema.report import Report
+from stylize.examples import load_database
+from stylize.formats import read_take, write_take
+from stylize.pipeline import stylize
+from tests.test_warping import assert_c1_at
+
+TAKE = "livelinkface-jmtechart/MySlate_3_Jason_Millers_iPhone.csv"
+
+
+@pytest.fixture(scope="module")
+def real_take(external):
+    return read_take(external / TAKE)
+
+
+@pytest.fixture(scope="module")
+def database():
+    return load_database()
+
+
+@pytest.fixture(scope="module", params=["distance", "sax", "hmm"])
+def result(request, real_take, database):
+    out, report = stylize(real_take, database, request.param, take_name=TAKE)
+    return request.param, out, report
+
+
+def test_all_channels_stylized_with_85_percent_fewer_keys(result, real_take):
+    method, out, report = result
+    assert report.method == method
+    assert set(out.curves) == set(real_take.curves) and len(out.curves) == 61
+    assert out.fps == real_take.fps
+    assert report.total.keys_in == real_take.key_count
+    assert report.total.keys_out == out.key_count
+    assert report.total.reduction >= 0.85
+    assert report.total.matches > 50  # artist segments, not just bridges
+    assert sum(f.keys_out for f in report.channels.values()) == report.total.keys_out
+
+
+def test_no_nan_and_c1_at_every_key(result, real_take):
+    _, out, _ = result
+    for name, c in out.curves.items():
+        src = real_take[name]
+        assert c.start == src.start and c.end == src.end
+        v = c.evaluate(np.linspace(c.start, c.end, 4 * len(src)))
+        assert np.all(np.isfinite(v))
+        assert_c1_at(c, c.times[1:-1], max(np.ptp(src.values), 1e-6))
+
+
+def test_report_figures_are_what_they_say(result, real_take):
+    _, out, report = result
+    name = "jawOpen"
+    src, c = real_take[name], out[name]
+    d = c.evaluate(src.times) - src.values
+    f = report.channels[name]
+    assert f.rms == pytest.approx(np.sqrt(np.mean(d * d)), rel=1e-9)
+    assert f.max_dev == pytest.approx(np.abs(d).max(), rel=1e-9)
+    assert f.reduction == pytest.approx(1 - len(c) / len(src))
+    back = Report.model_validate(json.loads(report.to_json()))
+    assert back.total == report.total
+
+
+@pytest.mark.parametrize("ext", [".anim", ".gltf"])
+def test_output_reimports_unchanged(result, tmp_path, ext):
+    _, out, _ = result
+    # a dozen channels: every kind (blink, brows, jaw, head, eyes) at a fraction of the writer's time
+    names = [n for n in out.channels if n.startswith(("eyeBlink", "brow", "jaw", "head", "leftEye"))][:12]
+    out = out.subset(names)
+    path = tmp_path / f"out{ext}"
+    write_take(out, path)
+    back = read_take(path)
+    for name, c in out.curves.items():
+        b = back[name]
+        assert len(b) == len(c)
+        t = np.linspace(c.start, c.end, 500)
+        np.testing.assert_allclose(b.evaluate(t), c.evaluate(t), atol=1e-9)
+
+
+def test_coupled_channels_share_key_times(real_take, database):
+    sub = real_take.subset(["browDownLeft", "browDownRight", "eyeBlinkLeft", "eyeBlinkRight", "jawOpen"])
+    out, _ = stylize(sub, database, "distance", couple=("auto",))
+    assert list(out["browDownLeft"].times) == list(out["browDownRight"].times)
+    assert list(out["eyeBlinkLeft"].times) == list(out["eyeBlinkRight"].times)
+    alone, _ = stylize(sub, database, "distance")
+    assert list(alone["browDownRight"].times) != list(out["browDownRight"].times) or len(
+        alone["browDownRight"]
+    ) == len(out["browDownLeft"])
+
+
+def test_real_artist_keys_work_as_a_database_through_sax(real_take, external):
+    lottie = sorted((external / "noto-emoji-lottie").glob("*.json"))[:3]
+    try:
+        db_takes = [read_take(p) for p in lottie]
+    except Exception as exc:  # the Lottie reader belongs to the formats engineer
+        pytest.skip(f"Lottie reader not available: {exc}")
+    from stylize.model import Database
+
+    sub = real_take.subset(["jawOpen", "browDownLeft", "mouthSmileLeft"])
+    out, report = stylize(sub, Database(db_takes), "sax", any_channel=True, skip_short=True, k=3, paa=3)
+    assert report.total.matches > 0
+    assert all(np.all(np.isfinite(c.values)) for c in out.curves.values())

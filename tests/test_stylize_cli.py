@@ -1,0 +1,172 @@
+"""`toonface stylize`: outputs, and bad input as one line, exit status 2 and no output written."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from data_schema.report import SCHEMA_PATH, Report, report_json_schema
+from stylize.errors import run_cli
+from stylize.examples import load_database, performance_take
+from stylize.formats import read_take, write_take
+from stylize.model import Curve, Key, Take
+from stylize.pipeline import main_stylize, stylize
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def small_take(tmp_path_factory):
+    """A short held-out performance on five channels, as canonical JSON."""
+    d = tmp_path_factory.mktemp("cli")
+    tk = performance_take("anger", 21, 3.0).subset(
+        ["browDownLeft", "browDownRight", "jawOpen", "eyeBlinkLeft", "noseSneerLeft"]
+    )
+    path = d / "take.json"
+    write_take(tk, path)
+    return path
+
+
+def _run(argv, capsys):
+    code = run_cli(main_stylize, [str(a) for a in argv])
+    err = capsys.readouterr().err
+    return code, err
+
+
+def test_cli_writes_take_report_and_plot(small_take, tmp_path, capsys):
+    out, rep, png = tmp_path / "out.anim", tmp_path / "r.json", tmp_path / "p.png"
+    code, err = _run(
+        [
+            "--take",
+            small_take,
+            "--method",
+            "distance",
+            "--out",
+            out,
+            "--report",
+            rep,
+            "--plot",
+            png,
+            "--couple",
+            "browDownLeft,browDownRight",
+        ],
+        capsys,
+    )
+    assert code == 0, err
+    back = read_take(out)
+    assert back.channels == read_take(small_take).channels
+    report = Report.model_validate(json.loads(rep.read_text()))
+    assert report.schema_ == "toonface.report/1" and report.database == ["<embedded example database>"]
+    assert report.total.keys_out == back.key_count
+    assert png.stat().st_size > 1000
+    assert list(back["browDownLeft"].times) == list(back["browDownRight"].times)
+
+
+def test_console_script_dispatches_to_stylize(small_take, tmp_path):
+    out = tmp_path / "o.json"
+    entry = "import sys; from protocol.cli import main; sys.exit(main(sys.argv[1:]))"
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            entry,
+            "stylize",
+            "--take",
+            str(small_take),
+            "--method",
+            "sax",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+    )
+    if "No module named" in r.stderr:
+        pytest.skip(r.stderr.strip().splitlines()[-1])
+    assert r.returncode == 0, r.stderr
+    assert read_take(out).key_count < read_take(small_take).key_count * 0.2
+
+
+def _write(tmp_path, name, take):
+    p = tmp_path / name
+    write_take(take, p)
+    return p
+
+
+def _bad_cases(tmp_path, small_take):
+    take = read_take(small_take)
+    gap = take.subset(["jawOpen"])
+    keys = gap["jawOpen"].keys
+    gapped = Take({"jawOpen": Curve("jawOpen", keys[:40] + keys[60:])}, fps=take.fps)
+    nan_csv = tmp_path / "nan.csv"
+    src = REPO.parent / "shared/data/external/livelinkface-jmtechart/MySlate_3_Jason_Millers_iPhone.csv"
+    if src.exists():
+        lines = src.read_text().splitlines()
+        cells = lines[5].split(",")
+        cells[10] = "nan"
+        lines[5] = ",".join(cells)
+        nan_csv.write_text("\n".join(lines[:60]) + "\n")
+    other = Take(
+        {"foo": Curve("foo", [Key(float(i), float(i % 3)) for i in range(10)])},
+        fps=30,
+        meta={"emotion": "anger"},
+    )
+    empty = Take({}, fps=30)
+    short = Take({"jawOpen": Curve("jawOpen", [Key(0.0, 0.0), Key(10.0, 1.0)])}, fps=30)
+    cases = {
+        "gaps": (["--take", _write(tmp_path, "gap.json", gapped)], "gap"),
+        "no channel in common": (
+            ["--take", small_take, "--database", _write(tmp_path, "o.json", other)],
+            "no channel in common",
+        ),
+        "empty database": (["--take", small_take, "--database", _write(tmp_path, "e.json", empty)], "empty"),
+        "segment shorter than k": (
+            ["--take", small_take, "--database", _write(tmp_path, "s.json", short)],
+            "fewer than k=3",
+        ),
+        "alphabet": (["--take", small_take, "--method", "sax", "--alphabet", "11"], "alphabet"),
+        "w larger than a segment": (["--take", small_take, "--method", "sax", "--paa", "40"], "paa=40"),
+        "k": (["--take", small_take, "-k", "1"], "k=1"),
+        "scales": (["--take", small_take, "--scales", "0", "1"], "scales"),
+        "method": (["--take", small_take, "--method", "dtw"], "invalid choice"),
+        "missing take": (["--take", tmp_path / "absent.csv"], "absent.csv"),
+    }
+    if src.exists():
+        cases["nan"] = (["--take", nan_csv], "nan")
+    return cases
+
+
+def test_bad_input_is_one_line_exit_2_and_no_output(small_take, tmp_path, capsys):
+    for name, (argv, needle) in _bad_cases(tmp_path, small_take).items():
+        out = tmp_path / f"out-{name.replace(' ', '_')}.json"
+        rep = tmp_path / f"rep-{name.replace(' ', '_')}.json"
+        code, err = _run([*argv, "--out", out, "--report", rep], capsys)
+        assert code == 2, (name, err)
+        assert err.count("\n") == 1 and err.startswith("toonface: error:"), (name, err)
+        assert needle.lower() in err.lower(), (name, err)
+        assert not out.exists() and not rep.exists(), name
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary files left
+
+
+def test_api_errors_name_the_problem():
+    db = load_database()
+    tk = performance_take("happiness", 1, 2.0).subset(["jawOpen"])
+    from stylize.errors import ToonfaceError
+
+    with pytest.raises(ToonfaceError, match="unknown parameter"):
+        stylize(tk, db, "distance", alphabett=4)
+    with pytest.raises(ToonfaceError, match="unknown method"):
+        stylize(tk, db, "dtw")
+    with pytest.raises(ToonfaceError, match="band"):
+        stylize(tk, db, "hmm", band=1, hmm_step=2)
+    with pytest.raises(ToonfaceError, match="emotion"):
+        stylize(tk, db, "distance", emotion="sadness")
+
+
+def test_committed_report_schema_is_the_generated_one():
+    assert json.loads(SCHEMA_PATH.read_text()) == report_json_schema()

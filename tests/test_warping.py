@@ -1,0 +1,80 @@
+"""Curve warping: the paper's endpoint value and tangent constraints (C1 joins), gap bridges."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stylize.coverage import cover
+from stylize.examples import keyed_take, performance_take
+from stylize.matchers import distance, make_queries, motion_curve
+from stylize.model import Curve
+from stylize.segmentation import segment_curve
+from stylize.warping import assemble, bridge_gap, warp_segment
+
+
+def one_sided_slopes(curve: Curve, t: float, h: float = 1e-5) -> tuple[float, float]:
+    """Left and right derivative of the curve's Blender-style evaluation at ``t``."""
+    v = curve.evaluate(np.array([t - h, t, t + h]))
+    return (v[1] - v[0]) / h, (v[2] - v[1]) / h
+
+
+def assert_c1_at(curve: Curve, times, scale: float) -> None:
+    for t in times:
+        left, right = one_sided_slopes(curve, float(t))
+        assert abs(left - right) <= 1e-3 * max(abs(left), abs(right)) + 1e-4 * scale, (curve.name, t)
+
+
+@pytest.fixture(scope="module")
+def problem():
+    perf = performance_take("happiness", 4, 6.0)
+    example = keyed_take("happiness", 5, 20)
+    name = "mouthSmileLeft"
+    motion = motion_curve(perf[name], perf.fps)
+    segs = segment_curve(example[name], k=3, fps=example.fps, motion_fps=perf.fps)
+    segs.sort(key=lambda s: -s.duration)
+    profs = distance.profiles(motion, make_queries(segs, perf.fps, motion.n, (0.8, 1.0, 1.25)))
+    return motion, cover(motion.n, profs, threshold=0.08)
+
+
+def test_each_warped_segment_meets_the_mocap_with_its_value_and_tangent(problem):
+    motion, matches = problem
+    assert matches
+    for m in matches:
+        keys = warp_segment(m, motion)
+        assert keys[0].time == m.start and keys[-1].time == m.end
+        assert keys[0].value == pytest.approx(motion.smooth[m.start], abs=1e-12)
+        assert keys[-1].value == pytest.approx(motion.smooth[m.end], abs=1e-12)
+        c = Curve("w", keys)
+        # the warped curve's own tangent at its ends is the performer's
+        h = 1e-5
+        right = (c.evaluate(m.start + h) - c.evaluate(m.start)) / h
+        left = (c.evaluate(m.end) - c.evaluate(m.end - h)) / h
+        assert right == pytest.approx(motion.slope[m.start], rel=1e-3, abs=1e-5)
+        assert left == pytest.approx(motion.slope[m.end], rel=1e-3, abs=1e-5)
+        # keys stay in order and inside the span
+        t = c.times
+        assert np.all(np.diff(t) > 0)
+
+
+def test_assembled_curve_is_c1_at_every_join_and_every_key(problem):
+    motion, matches = problem
+    c = assemble(motion, matches, gap_tolerance=0.05)
+    assert c.start == 0 and c.end == motion.n - 1
+    joins = sorted({m.start for m in matches} | {m.end for m in matches} - {0, motion.n - 1})
+    assert joins
+    assert_c1_at(c, joins, motion.range)
+    assert_c1_at(c, c.times[1:-1], motion.range)
+    assert np.all(np.isfinite(c.evaluate(np.arange(motion.n))))
+
+
+def test_bridges_add_breakdowns_until_within_tolerance():
+    perf = performance_take("anger", 2, 4.0)
+    motion = motion_curve(perf["jawOpen"], perf.fps)
+    keys = bridge_gap(motion, 0, motion.n - 1, gap_tolerance=0.05)
+    c = Curve("b", keys)
+    dev = np.abs(c.evaluate(np.arange(motion.n)) - motion.smooth)
+    # a bridge's intervals are Hermite cubics (weights 1/3), so they are checked on every frame
+    assert dev.max() <= 0.05 * motion.range + 1e-9
+    assert all(k.breakdown for k in keys[1:-1])
+    assert len(bridge_gap(motion, 0, motion.n - 1, None)) == 2
