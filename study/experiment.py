@@ -248,12 +248,18 @@ class Session:
 
     # -- one trial --------------------------------------------------------------------------------------
     def _fixate(self) -> None:
-        n = (
-            1
-            if not self.realtime
-            else max(1, round(self.config.fixation_duration / (self.win.monitorFramePeriod or 1 / 60)))
-        )
-        for _ in range(n):
+        """The fixation cross for ``fixation_duration`` seconds (one flip when simulated).
+
+        Timed by the clock, not by counting refreshes, so it lasts as long
+        on a display without vsync (Xvfb) as on a lab monitor.
+        """
+        self.fixation.draw()
+        self.win.flip()
+        t0 = core.getTime()
+        if not self.realtime:
+            return
+        period = self.win.monitorFramePeriod or 1 / 60
+        while core.getTime() - t0 < self.config.fixation_duration - period / 2:
             self.fixation.draw()
             self.win.flip()
 

@@ -250,4 +250,9 @@ def test_realtime_session_with_simulated_keys(setup, tmp_path):
         assert len(shown) + dropped == shown[-1] + 1
         # the clip takes its duration: 8 frames at 24 fps
         assert flips[-1][1] - flips[0][1] == pytest.approx(7 / 24, abs=0.1)
-    assert elapsed > 8 * (0.1 + 8 / 24)  # real time really passed
+    # the fixation cross (0.1 s) stands between a trial's last answer and the next clip's first frame
+    last_answer = df.groupby("trial").response_time.max()
+    for trial in sorted(per_trial)[1:]:
+        gap = per_trial[trial][0][1] - last_answer[trial - 1]
+        assert gap >= 0.1 - 1 / 60, (trial, gap)
+    assert elapsed > 8 * (0.1 + 7 / 24)  # real time really passed
