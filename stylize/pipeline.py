@@ -56,7 +56,8 @@ class Params:
     raw), ``emotion`` (use only examples of this emotion), ``any_channel``
     (match every example curve against every channel), ``skip_short``
     (skip example curves with fewer than k keys rather than fail),
-    ``couple`` (groups of channels sharing key times, or "auto").
+    ``couple`` (groups of channels sharing key times, or "auto"), ``bounds``
+    ("auto" keeps blendshape keys within [0, 1], None; :mod:`stylize.warping`).
     distance: ``offset`` (mean|start|none).  sax: ``alphabet`` (3..10),
     ``paa`` (w, PAA segments, <= every query's length).  hmm: ``band`` (largest
     jump k - j per example node), ``hmm_step`` (motion frames between example
@@ -84,6 +85,7 @@ class Params:
     feature_frames: float = 6.0
     lam: float | None = None
     gain_limits: tuple[float, float] = field(default=(0.25, 4.0))
+    bounds: str | None = "auto"
 
     def resolved(self, method: str) -> Params:
         return dataclasses.replace(
@@ -130,6 +132,8 @@ class Params:
             bad(f"feature_frames={self.feature_frames!r}: must be positive")
         if self.lam is not None and not (np.isfinite(self.lam) and self.lam > 0):
             bad(f"lam={self.lam!r}: lambda must be positive (or None for the paper's ratio)")
+        if self.bounds not in (None, "auto"):
+            bad(f"bounds={self.bounds!r}: use auto or None")
         lo, hi = self.gain_limits
         if not 0 < lo <= 1 <= hi:
             bad(f"gain_limits={self.gain_limits!r}: need 0 < low <= 1 <= high")
@@ -218,6 +222,7 @@ def stylize_curve(
         amplitude=str(params.amplitude),
         gap_tolerance=params.gap_tolerance,
         gain_limits=params.gain_limits,
+        bounds=params.bounds,
     )
     return out, len(matches)
 
@@ -364,6 +369,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=_tolerance,
         default=d.gap_tolerance,
         help="fraction of range a gap bridge may stray before a key is added, or none",
+    )
+    g.add_argument(
+        "--bounds",
+        type=lambda x: None if x.lower() == "none" else x,
+        default=d.bounds,
+        choices=("auto", None),
+        help="auto: keep blendshape keys within [0, 1]; none",
     )
     g.add_argument("--smooth-frames", type=int, default=d.smooth_frames)
     g.add_argument("--emotion", help="use only examples of this emotion")

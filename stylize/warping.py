@@ -33,6 +33,12 @@ closed)
     first, as an animator adds a breakdown).  Those keys are flagged
     ``breakdown``.
 
+Bounds
+    ``bounds="auto"``: when the mocap channel stays within [0, 1] (a
+    blendshape weight), keys are kept within [0, 1]: a key the warp pushed
+    outside is put on the bound with flat tangents, as an animator keys a
+    shape at rest or full on; ``None`` leaves values alone.
+
 Output keys carry explicit tangents (``tangent_type`` "aligned"), so that a
 DCC tool does not recompute warped slopes as auto tangents.
 """
@@ -194,6 +200,16 @@ def _merge(left: Key, right: Key) -> Key:
     return replace(right, in_slope=left.in_slope, in_weight=left.in_weight)
 
 
+def within_bounds(keys: list[Key], lo: float, hi: float) -> list[Key]:
+    """Keys outside [lo, hi] moved onto the bound with flat tangents."""
+    out = []
+    for k in keys:
+        if k.value < lo or k.value > hi:
+            k = replace(k, value=min(max(k.value, lo), hi), in_slope=0.0, out_slope=0.0)
+        out.append(k)
+    return out
+
+
 def assemble(
     motion: MotionCurve,
     matches: Sequence[Match],
@@ -201,6 +217,7 @@ def assemble(
     amplitude: str = "keep",
     gap_tolerance: float | None = None,
     gain_limits: tuple[float, float] = (0.25, 4.0),
+    bounds: str | None = "auto",
 ) -> Curve:
     """The stylized curve: warped segments on their spans, bridges in between."""
     runs: list[list[Key]] = []
@@ -213,6 +230,10 @@ def assemble(
     if pos < motion.n - 1 or not runs:
         runs.append(bridge_gap(motion, pos, motion.n - 1, gap_tolerance))
     keys: list[Key] = []
+    if bounds not in (None, "auto"):
+        raise ToonfaceError(f"unknown bounds {bounds!r} (use auto or None)")
+    if bounds == "auto" and motion.p.min() >= 0.0 and motion.p.max() <= 1.0:
+        runs = [within_bounds(r, 0.0, 1.0) for r in runs]
     for run in runs:
         if keys and abs(keys[-1].time - run[0].time) < 1e-9:
             keys[-1] = _merge(keys[-1], run[0])
