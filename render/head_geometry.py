@@ -71,8 +71,8 @@ class MouthShape:
     half_width: float = 0.27
     bend_l: float = 0.03
     bend_r: float = 0.03
-    top: float = 0.004
-    bottom: float = 0.016
+    top: float = 0.006
+    bottom: float = 0.022
     top_l: float = 0.0
     top_r: float = 0.0
     bottom_l: float = 0.0
@@ -131,7 +131,7 @@ def mouth_faces() -> tuple[list[tuple[int, int, int, int]], list[str]]:
 #: Each ARKit mouth/jaw shape as a change of the neutral mouth's parameters.
 MOUTH_SHAPES: dict[str, dict[str, float]] = {
     "jawOpen": {"bottom": 0.05, "top": 0.04, "half_width": -0.05},
-    "mouthClose": {"bottom": -0.05, "top": -0.039},
+    "mouthClose": {"bottom": -0.05, "top": -0.04},
     "mouthFunnel": {"half_width": -0.14, "top": 0.07, "bottom": 0.08, "protrude": 0.05},
     "mouthPucker": {"half_width": -0.11, "top": 0.012, "bottom": 0.01, "protrude": 0.08},
     "mouthLeft": {"x0": 0.12},
