@@ -335,8 +335,10 @@ def _default_means() -> dict[str, dict[str, dict[str, float]]]:
 class RatingModel(BaseModel):
     """How a simulated participant rates a clip.
 
-    rating = clip(round(mean[condition][emotion][question] + u_p + e), 1, 7),
-    with u_p ~ N(0, participant_sd) once per participant (a random intercept)
+    rating = clip(round(mean[condition][emotion][question] + u_p + v_pcq + e), 1, 7),
+    with u_p ~ N(0, participant_sd) once per participant (a random intercept),
+    v_pcq ~ N(0, participant_condition_sd) once per participant, condition and
+    question (people disagree on which animation type they prefer)
     and e ~ N(0, noise_sd) per answer, all drawn from the participant's seed.
     """
 
@@ -349,6 +351,14 @@ class RatingModel(BaseModel):
         ),
     )
     participant_sd: float = Field(default=0.6, ge=0, description="sd of the random participant intercept")
+    participant_condition_sd: float = Field(
+        default=0.6,
+        ge=0,
+        description=(
+            "sd of a random participant x condition x question deviation; 0.6 brings the appeal "
+            "F(4, 64) of 18 simulated participants near the paper's 21.6 (without it, F is ~150)"
+        ),
+    )
     noise_sd: float = Field(default=0.8, ge=0, description="sd of the per-answer noise")
     frame_step: int = Field(
         default=8,

@@ -2,8 +2,9 @@
 
 The model (``[simulation.model]``, :class:`study.config.RatingModel`)::
 
-    rating = clip(round(mu[condition, emotion, question] + u_p + e), 1, 7)
-    u_p ~ N(0, participant_sd)   once per person (random intercept)
+    rating = clip(round(mu[condition, emotion, question] + u_p + v_pcq + e), 1, 7)
+    u_p   ~ N(0, participant_sd)             once per person (random intercept)
+    v_pcq ~ N(0, participant_condition_sd)   once per person, condition and question
     e   ~ N(0, noise_sd)         per answer
 
 Every draw comes from a generator seeded by the study seed, the person's
@@ -38,6 +39,10 @@ def simulated_rating(
     """The rating (1..7) a simulated participant gives to one question after one trial."""
     mu = model.mean(condition, emotion, question)
     u = participant_intercept(model, seed, exp1_participant)
+    v = 0.0
+    if model.participant_condition_sd > 0:
+        slope = random.Random(f"toonface:slope:{seed}:{exp1_participant}:{condition}:{question}")
+        v = slope.gauss(0.0, model.participant_condition_sd)
     rng = random.Random(f"toonface:answer:{seed}:{exp1_participant}:{experiment}:{trial}:{question}")
     e = rng.gauss(0.0, model.noise_sd) if model.noise_sd > 0 else 0.0
-    return int(min(7, max(1, round(mu + u + e))))
+    return int(min(7, max(1, round(mu + u + v + e))))
