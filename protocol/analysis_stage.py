@@ -3,7 +3,7 @@
 Calls the analysis package on the study's responses and the stylize reports:
 
 - ``unrefined/``: Table 1 (md/csv/tex), the ANOVA and post hoc JSON per question,
-  ``summary.json`` (what ``analysis.tables.make_tables`` returned);
+  ``table1_summary.json`` (sphericity, dropped participants, the rows);
 - ``refined/``: the same for Table 2 (experiment-1 ratings of the experiment-2
   participants joined with their refined ratings: 7 animation types);
 - ``figures/unrefined/``, ``figures/refined/``: bar charts per question (Figures 4-5);
@@ -12,12 +12,10 @@ Calls the analysis package on the study's responses and the stylize reports:
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 from protocol.runner import RunContext, stage_output_hash
-from stylize.atomic import atomic_write
 
 EXPERIMENTS: tuple[str, ...] = ("unrefined", "refined")
 
@@ -30,25 +28,6 @@ def analysis_inputs(ctx: RunContext) -> dict[str, Any]:
     }
 
 
-def _jsonable(obj: Any) -> Any:
-    import pandas as pd
-
-    if isinstance(obj, pd.DataFrame):
-        return obj.to_dict(orient="records")
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, Path):
-        return obj.as_posix()
-    if isinstance(obj, float | int | str | bool) or obj is None:
-        return obj
-    try:
-        return float(obj)
-    except (TypeError, ValueError):
-        return str(obj)
-
-
 def run_analysis(ctx: RunContext, work: Path) -> None:
     from analysis.figures import keyframe_figure, rating_figures
     from analysis.tables import make_tables
@@ -58,10 +37,7 @@ def run_analysis(ctx: RunContext, work: Path) -> None:
     for exp in EXPERIMENTS:
         out = work / exp
         out.mkdir()
-        result = make_tables(responses, exp, out, corrected=c.corrected, alpha=c.alpha)
-        with atomic_write(out / "summary.json") as fh:
-            json.dump(_jsonable(result), fh, indent=2, default=str)
-            fh.write("\n")
+        make_tables(responses, exp, out, corrected=c.corrected, alpha=c.alpha)
         fig_dir = work / "figures" / exp
         fig_dir.mkdir(parents=True)
         rating_figures(responses, exp, fig_dir)

@@ -62,25 +62,28 @@ def value_sha256(value: Any) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def source_sha256(packages: Iterable[str]) -> str:
-    """SHA-256 of the Python source of the named top-level packages of this project.
+def source_sha256(modules: Iterable[str]) -> str:
+    """SHA-256 of the Python source of the named packages or modules of this project.
 
-    A code change in a stage reruns it: results on disk always come from the
-    code that is installed now.
+    A package stands for every ``.py`` file under it.  A code change in a
+    stage reruns it: results on disk always come from the code installed now.
     """
     import importlib.util
 
     h = hashlib.sha256()
-    for name in sorted(set(packages)):
+    for name in sorted(set(modules)):
         spec = importlib.util.find_spec(name)
-        if spec is None or not spec.submodule_search_locations:
+        if spec is None:
             h.update(f"{name}:absent\n".encode())
-            continue
-        root = Path(next(iter(spec.submodule_search_locations)))
-        for rel in tree_files(root):
-            if rel.suffix == ".py":
-                h.update(f"{name}/{rel.as_posix()}\0".encode())
-                h.update(file_sha256(root / rel).encode())
+        elif spec.submodule_search_locations:
+            root = Path(next(iter(spec.submodule_search_locations)))
+            for rel in tree_files(root):
+                if rel.suffix == ".py":
+                    h.update(f"{name}/{rel.as_posix()}\0".encode())
+                    h.update(file_sha256(root / rel).encode())
+        elif spec.origin:
+            h.update(f"{name}\0".encode())
+            h.update(file_sha256(spec.origin).encode())
     return h.hexdigest()
 
 

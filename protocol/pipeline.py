@@ -11,16 +11,28 @@ from protocol.stylize_stage import preflight as stylize_preflight
 from protocol.stylize_stage import run_stylize, stylize_inputs
 
 STAGE_NAMES: tuple[str, ...] = ("stylize", "render", "study", "analysis", "report")
+# the code each stage runs: a change in it reruns the stage (and, through its outputs, what follows)
+STYLIZE_CODE = ("stylize", "data_schema", "protocol.stylize_stage", "protocol.takes", "protocol.polish",
+                "protocol.executor")  # fmt: skip
+STUDY_CODE = ("study", "data_schema", "protocol.study_stage", "protocol.config", "protocol.tomlwrite")
+REPORT_CODE = ("protocol.report", "protocol.report_html", "protocol.report_analysis", "protocol.config")
 
 
 def stages() -> list[Stage]:
     """stylize -> render -> study -> analysis -> report."""
     return [
-        Stage("stylize", run_stylize, stylize_inputs, ("stylize", "data_schema")),
-        Stage("render", run_render, render_inputs, ("render", "data_schema")),
-        Stage("study", run_study, study_inputs, ("study", "data_schema"), resumable=True),
-        Stage("analysis", run_analysis, analysis_inputs, ("analysis", "data_schema")),
-        Stage("report", run_report, report_inputs, ()),
+        Stage("stylize", run_stylize, stylize_inputs, STYLIZE_CODE),
+        Stage(
+            "render",
+            run_render,
+            render_inputs,
+            ("render", "data_schema", "protocol.render_stage", "protocol.audio"),
+        ),
+        Stage("study", run_study, study_inputs, STUDY_CODE, resumable=True),
+        Stage(
+            "analysis", run_analysis, analysis_inputs, ("analysis", "data_schema", "protocol.analysis_stage")
+        ),
+        Stage("report", run_report, report_inputs, REPORT_CODE),
     ]
 
 

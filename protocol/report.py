@@ -115,8 +115,9 @@ def _simulated(ctx: RunContext, polish: dict[str, Any], audio: list[dict[str, An
 def _config_section(ctx: RunContext) -> Section:
     s = Section("Config and software", "config")
     s.table([["software", "version"], *software_versions()])
-    s.p("The config this run used (every key, defaults included):")
-    s.pre(config_toml(ctx.config))
+    s.details(
+        "The config this run used (every key, defaults included): click to open", config_toml(ctx.config)
+    )
     return s
 
 
@@ -169,7 +170,17 @@ def _figure3_section(ctx: RunContext) -> Section:
     for p in reports:
         r = _load(p)
         per.setdefault(r["method"], []).append(r["total"])
-    rows = [["method", "takes", "mean keys in (mocap)", "mean keys out", "reduction", "mean rms", "seconds"]]
+    rows = [
+        [
+            "method",
+            "takes",
+            "mean keys in (mocap, stylized channels)",
+            "mean keys out",
+            "reduction",
+            "mean rms",
+            "seconds",
+        ]
+    ]
     for m, totals in sorted(per.items()):
         n = len(totals)
         kin = sum(t["keys_in"] for t in totals) / n
@@ -204,11 +215,11 @@ def run_report(ctx: RunContext, work: Path) -> None:
     audio = _load(ctx.stage_dir("render") / "audio.json")
     sections = [
         _simulated(ctx, polish, audio),
-        _config_section(ctx),
         _stimuli_section(ctx, report_dir),
         _figure2_section(ctx),
         _figure3_section(ctx),
         *analysis_sections(ctx),
+        _config_section(ctx),
         _run_section(ctx),
     ]
     title = c.title or f"toonface protocol {c.name}"

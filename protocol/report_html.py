@@ -17,10 +17,11 @@ from pathlib import Path
 
 @dataclass
 class Block:
-    kind: str  # "p" | "table" | "img" | "pre" | "ul" | "note"
+    kind: str  # "p" | "table" | "img" | "pre" | "details" | "ul" | "note"
     text: str = ""
     rows: list[list[str]] = field(default_factory=list)  # table: first row is the header
     path: Path | None = None  # img
+    half: bool = False  # img: half the page width (two side by side)
     items: list[str] = field(default_factory=list)  # ul
     links: dict[int, list[str]] = field(default_factory=dict)  # table: column -> href per body row
 
@@ -40,11 +41,15 @@ class Section:
     def table(self, rows: Sequence[Sequence[object]], links: dict[int, list[str]] | None = None) -> None:
         self.blocks.append(Block("table", rows=[[str(c) for c in r] for r in rows], links=links or {}))
 
-    def img(self, path: Path, caption: str) -> None:
-        self.blocks.append(Block("img", caption, path=path))
+    def img(self, path: Path, caption: str, half: bool = False) -> None:
+        self.blocks.append(Block("img", caption, path=path, half=half))
 
     def pre(self, text: str) -> None:
         self.blocks.append(Block("pre", text))
+
+    def details(self, summary: str, text: str) -> None:
+        """Preformatted text folded under a one-line summary (HTML) / a code block (Markdown)."""
+        self.blocks.append(Block("details", f"{summary}\n{text}"))
 
     def ul(self, items: Sequence[str]) -> None:
         self.blocks.append(Block("ul", items=list(items)))
@@ -58,8 +63,10 @@ table{border-collapse:collapse;margin:1em 0;font-size:.92em}
 th,td{border:1px solid #bbb;padding:.3em .6em;text-align:left;vertical-align:top}
 th{background:#eef}tr:nth-child(even) td{background:#fafafa}
 figure{margin:1em 0}figure img{max-width:100%;border:1px solid #ddd}
+figure.half{display:inline-block;width:49%;margin:.5em 0;vertical-align:top}
+td.f{white-space:nowrap}
 figcaption{font-size:.9em;color:#555}
-pre{background:#f6f6f6;padding:.8em;overflow-x:auto;font-size:.85em}
+summary{cursor:pointer;color:#225}pre{background:#f6f6f6;padding:.8em;overflow-x:auto;font-size:.85em}
 .note{background:#fff6d6;border-left:4px solid #e0b000;padding:.6em 1em}
 nav a{margin-right:1em}
 """
@@ -93,11 +100,17 @@ def render_html(title: str, subtitle: str, sections: Sequence[Section]) -> str:
                 out.append(f'<p class="note">{html.escape(b.text)}</p>')
             elif b.kind == "pre":
                 out.append(f"<pre>{html.escape(b.text)}</pre>")
+            elif b.kind == "details":
+                summary, _, body = b.text.partition("\n")
+                out.append(
+                    f"<details><summary>{html.escape(summary)}</summary><pre>{html.escape(body)}</pre></details>"
+                )
             elif b.kind == "ul":
                 out.append("<ul>" + "".join(f"<li>{html.escape(i)}</li>" for i in b.items) + "</ul>")
             elif b.kind == "img" and b.path is not None and b.path.is_file():
+                cls = ' class="half"' if b.half else ""
                 out.append(
-                    f'<figure><img src="{_data_uri(b.path)}" alt="{html.escape(b.text)}">'
+                    f'<figure{cls}><img src="{_data_uri(b.path)}" alt="{html.escape(b.text)}">'
                     f"<figcaption>{html.escape(b.text)}</figcaption></figure>"
                 )
             elif b.kind == "table" and b.rows:
@@ -105,7 +118,10 @@ def render_html(title: str, subtitle: str, sections: Sequence[Section]) -> str:
                 rows = ["<tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in head) + "</tr>"]
                 for i, r in enumerate(body):
                     cells = [_cell(c, b.links.get(j, [None] * len(body))[i]) for j, c in enumerate(r)]
-                    rows.append("<tr>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
+                    tds = [
+                        f'<td class="f">{c}</td>' if c.startswith("F(") else f"<td>{c}</td>" for c in cells
+                    ]
+                    rows.append("<tr>" + "".join(tds) + "</tr>")
                 out.append("<table>" + "".join(rows) + "</table>")
     out.append("</body></html>")
     return "\n".join(out) + "\n"
@@ -123,8 +139,9 @@ def render_markdown(title: str, subtitle: str, sections: Sequence[Section], asse
         for b in s.blocks:
             if b.kind in ("p", "note"):
                 out += [("> " if b.kind == "note" else "") + b.text, ""]
-            elif b.kind == "pre":
-                out += ["```", b.text.rstrip("\n"), "```", ""]
+            elif b.kind in ("pre", "details"):
+                text = b.text.partition("\n")[2] if b.kind == "details" else b.text
+                out += ["```", text.rstrip("\n"), "```", ""]
             elif b.kind == "ul":
                 out += [f"- {i}" for i in b.items] + [""]
             elif b.kind == "img" and b.path is not None and b.path in assets:

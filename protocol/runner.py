@@ -62,7 +62,8 @@ class Stage:
     ``inputs(ctx)`` returns a JSON-able description of everything the stage
     reads (config sections, content hashes of files); ``run(ctx, work)``
     writes the stage's files into the folder ``work``; ``packages`` are the
-    project packages whose source the stage runs (a code change reruns it).
+    project packages and modules whose source the stage runs (a code change
+    reruns it).
     """
 
     name: str
@@ -121,7 +122,7 @@ def claim_out_dir(out: Path, protocol_name: str) -> None:
 def _stage_inputs(ctx: RunContext, stage: Stage) -> dict[str, Any]:
     return {
         "inputs": dict(stage.inputs(ctx)),
-        "code": source_sha256((*stage.packages, "protocol")),
+        "code": source_sha256((*stage.packages, "protocol.runner", "protocol.hashing")),
     }
 
 

@@ -177,12 +177,20 @@ def _write_json(obj: Any, path: Path) -> None:
 
 
 def _plot_channels(mocap: Take, stylized: list[str], n: int = 4) -> list[str]:
-    """The ``n`` stylized channels that move most in the mocap (Figure 2 shows these)."""
+    """The ``n`` stylized channels that move most in the mocap, one of each left/right pair (Figure 2)."""
     spread = {}
     for name in stylized:
         v = mocap.curves[name].values
         spread[name] = float(np.ptp(v)) if v.size else 0.0
-    return sorted(spread, key=lambda k: (-spread[k], k))[:n]
+    chosen: list[str] = []
+    for name in sorted(spread, key=lambda k: (-spread[k], k)):
+        twin = name.replace("Left", "\0").replace("Right", "Left").replace("\0", "Right")
+        twin = twin.replace("left", "\0").replace("right", "left").replace("\0", "right")
+        if twin not in chosen:
+            chosen.append(name)
+        if len(chosen) == n:
+            break
+    return chosen
 
 
 def run_stylize(ctx: RunContext, work: Path) -> None:

@@ -16,7 +16,7 @@ _BARE = set("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-")
 
 
 def _key(k: str) -> str:
-    return k if k and set(k) <= _BARE else json.dumps(k)
+    return k if k and set(k) <= _BARE else _scalar(k)
 
 
 def _scalar(v: Any) -> str:
@@ -31,7 +31,8 @@ def _scalar(v: Any) -> str:
             return "inf" if v > 0 else "-inf"
         return repr(v)
     if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)
+        # JSON's escapes are TOML's, except that TOML also refuses a raw DEL (U+007F)
+        return json.dumps(v, ensure_ascii=False).replace("\x7f", "\\u007f")
     if isinstance(v, list | tuple):
         return "[" + ", ".join(_scalar(x) for x in v) + "]"
     if isinstance(v, Mapping):

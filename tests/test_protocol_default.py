@@ -1,0 +1,77 @@
+"""The embedded default data: the real take and its credit, held-out artist takes, the stylize stage."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from protocol.config import default_dir, load_config
+from protocol.takes import cut, join, load_take_source, retime, split_channels
+
+
+def test_the_real_take_is_shipped_byte_for_byte_with_its_mit_credit(external):
+    shipped = default_dir() / "MySlate_3_Jason_Millers_iPhone.csv"
+    original = external / "livelinkface-jmtechart" / "MySlate_3_Jason_Millers_iPhone.csv"
+    assert shipped.read_bytes() == original.read_bytes()
+    readme = (default_dir() / "README.md").read_text(encoding="utf-8")
+    credit = "JMTechArt/Pipeline-Examples (MIT, (c) 2023 JMTechArt)"
+    assert credit in readme and "Permission is hereby granted" in readme
+    assert credit in (external / "livelinkface-jmtechart" / "PROVENANCE.md").read_text(encoding="utf-8")
+
+
+def test_the_real_take_reads_as_anger_after_the_cut():
+    """Why it is anger example 1: lowered brows and sneer dominate, a smile does not."""
+    cfg, _, base = load_config(None)
+    src = next(t for t in cfg.mocap if t.file)
+    take = cut(load_take_source(src, base), src.start, cfg.render.seconds)
+    mean = {n: float(np.mean(take[n].values)) for n in take.channels}
+    anger = np.mean([mean[n] for n in ("browDownLeft", "browDownRight", "noseSneerLeft", "noseSneerRight")])
+    smile = np.mean([mean[n] for n in ("mouthSmileLeft", "mouthSmileRight")])
+    assert src.emotion == "anger" and anger > 2 * smile
+    assert abs(take.duration - cfg.render.seconds) < 1 / take.fps
+
+
+def test_artist_and_mocap_seeds_are_held_out_of_the_database():
+    from stylize import examples
+
+    cfg, _, _ = load_config(None)
+    db_seeds = {int(t.meta["seed"]) for t in examples.load_database().takes}
+    artist = {t.seed for t in cfg.artist}
+    # performance_take(seed) animates an underlying keyed take of seed + 7919 (stylize/examples/generator.py)
+    performance_bases = {t.seed + 7919 for t in cfg.mocap if t.generate == "performance"}
+    assert not artist & db_seeds and not performance_bases & db_seeds
+    assert not artist & performance_bases  # an artist clip is not the mocap's own underlying animation
+
+
+def test_cut_keeps_dense_curves_exact():
+    from stylize.model import Curve, Take
+
+    rng = np.random.default_rng(0)
+    c = Curve.from_samples("jawOpen", rng.uniform(0, 1, 200))
+    t = Take({"jawOpen": c}, fps=60)
+    out = cut(t, 0.5, 1.5)
+    frames = np.linspace(0, 90, 37)
+    assert np.allclose(out["jawOpen"].evaluate(frames), c.evaluate(frames + 30), atol=1e-12)
+    assert out["jawOpen"].start == 0 and out["jawOpen"].end == 90
+
+
+def test_retime_and_join_keep_the_mocap_curve_at_the_new_rate():
+    from stylize.model import Curve, Take
+
+    mocap = Take({"jawOpen": Curve.from_samples("jawOpen", np.sin(np.arange(121) / 7))}, fps=60)
+    styled = Take({"browDownLeft": Curve.from_samples("browDownLeft", np.zeros(61))}, fps=30)
+    both = join(styled, mocap, ["jawOpen"])
+    f30 = np.linspace(0, 60, 25)
+    assert np.allclose(both["jawOpen"].evaluate(f30), mocap["jawOpen"].evaluate(2 * f30), atol=1e-12)
+    assert retime(mocap["jawOpen"], 0.5).keys[1].out_slope == pytest.approx(
+        2 * mocap["jawOpen"].keys[1].out_slope
+    )
+
+
+def test_channel_split_of_the_default():
+    cfg, _, base = load_config(None)
+    take = load_take_source(next(t for t in cfg.mocap if t.file), base)
+    sty, kept = split_channels(take, cfg.channels.stylized, cfg.channels.from_mocap, cfg.channels.unlisted)
+    assert set(sty) | set(kept) == set(take.channels) and not set(sty) & set(kept)
+    assert all(c.startswith(("jaw", "mouth", "tongue")) for c in kept)
+    assert {"browDownLeft", "eyeBlinkLeft", "headYaw", "noseSneerLeft"} <= set(sty)
