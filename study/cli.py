@@ -114,6 +114,17 @@ def _schedule(args: argparse.Namespace) -> int:
 
 def _ask_participant(args: argparse.Namespace) -> None:
     """PsychoPy's dialog for the details not given on the command line."""
+    import subprocess
+
+    # Qt aborts the whole process when it cannot open a window (no display, missing
+    # xcb libraries): try it in a child first and fail with one line instead
+    probe = "from PyQt6 import QtWidgets; QtWidgets.QApplication([])"
+    proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60)
+    if proc.returncode != 0:
+        raise ToonfaceError(
+            "no participant dialog: Qt cannot open a window here (on Debian it needs libxcb-cursor0, "
+            "libxcb-icccm4, libxkbcommon-x11-0); give --participant, --sex and --age"
+        )
     from psychopy import gui
 
     info = {"participant": args.participant or "", "sex": ["female", "male", "other"], "age": args.age or ""}
