@@ -75,6 +75,11 @@ def child_toonface(out: Path, static_blend: Path, frames: int) -> None:
             t0 = time.perf_counter()
             B.render_frames(short, Path(tmp), None, "bench")
             result[f"toonface_{w}x{h}_s_per_frame"] = (time.perf_counter() - t0) / frames
+    t0 = time.perf_counter()
+    for _rep in range(5):  # scene update alone: the action, 52 shape keys, drivers
+        for i in range(frames):
+            scene.frame_set(i)
+    result["toonface_frame_set_ms"] = (time.perf_counter() - t0) / (5 * frames) * 1e3
     # the same picture without toonface: static copies of the evaluated meshes
     scene.frame_set(0)
     dg = bpy.context.evaluated_depsgraph_get()
@@ -111,6 +116,11 @@ with tempfile.TemporaryDirectory() as tmp:
                 scene.render.filepath = f"{tmp}/f_{i:05d}.png"
                 bpy.ops.render.render(write_still=True)
         result[f"bare_{w}x{h}_s_per_frame"] = (time.perf_counter() - t0) / frames
+t0 = time.perf_counter()
+for rep in range(5):
+    for i in range(frames):
+        scene.frame_set(i)
+result["bare_frame_set_ms"] = (time.perf_counter() - t0) / (5 * frames) * 1e3
 result["bare_peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 open(sys.argv[2], "w").write(json.dumps(result))
 """
@@ -139,6 +149,8 @@ def main(argv: list[str] | None = None) -> int:
         subprocess.run(bare, check=True, capture_output=True)
         r = json.loads((t / "a.json").read_text()) | json.loads((t / "b.json").read_text())
     r["toonface_child_wall_s"] = wall_a
+    r["load_average_1min_after"] = os.getloadavg()[0]
+    r["cpus"] = os.cpu_count()
     r["start_blender_and_build_rig_s"] = r["import_bpy_s"] + r["build_rig_s"]
     for w, h in SIZES:
         r[f"ratio_{w}x{h}"] = r[f"toonface_{w}x{h}_s_per_frame"] / r[f"bare_{w}x{h}_s_per_frame"]
@@ -147,10 +159,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"s/frame {w}x{h:<19d}{r[f'toonface_{w}x{h}_s_per_frame']:10.3f}"
               f"{r[f'bare_{w}x{h}_s_per_frame']:10.3f}{r[f'ratio_{w}x{h}']:8.2f}")  # fmt: skip
     print(
+        f"frame_set (scene update) {r['toonface_frame_set_ms']:.2f} ms, bare {r['bare_frame_set_ms']:.3f} ms"
+    )
+    print(
         f"import bpy {r['import_bpy_s']:.2f} s, build rig {r['build_rig_s']:.2f} s, "
         f"write take ({r['take_keys']} keys) {r['apply_take_s']:.2f} s"
     )
     print(f"peak RSS: toonface {r['toonface_peak_rss_mb']:.0f} MB, bare {r['bare_peak_rss_mb']:.0f} MB")
+    print(f"load average {r['load_average_1min_after']:.1f} on {r['cpus']} CPUs (other work slows all)")
     if a.json:
         a.json.write_text(json.dumps(r, indent=2) + "\n")
     return 0
