@@ -75,6 +75,21 @@ class Coverage:
         pick: tuple[Profile, int] | None = None
         for pr in group:
             ok = (cs[pr.ends] - cs[pr.starts] == 0) & (pr.dist <= threshold)
+            if self.search == "best":
+                masked = np.where(ok, pr.dist, np.inf)
+                j = int(np.argmin(masked))
+                if not ok[j]:
+                    continue
+                if pr.tiebreak is None or np.count_nonzero(masked == masked[j]) == 1:
+                    # the common case: one smallest distance (ties go to the earliest start)
+                    key = (
+                        float(pr.dist[j]),
+                        0.0 if pr.tiebreak is None else float(pr.tiebreak[j]),
+                        float(pr.starts[j]),
+                    )
+                    if best is None or key < best:
+                        best, pick = key, (pr, j)
+                    continue
             idx = np.flatnonzero(ok)
             if idx.size == 0:
                 continue

@@ -48,9 +48,9 @@ class ExampleSegment:
         Frame rate the example's key times are counted in.
     parent : Curve
         The example curve the segment was cut from.
-    curve_step_rms : float
-        RMS of the whole example curve's increments per motion frame
-        (:func:`step_rms`); the HMM's lambda is a ratio of these.
+    motion_fps : float
+        Frame rate of the motion curve it will be matched against (for
+        :attr:`curve_step_rms`, the HMM's lambda).
     """
 
     channel: str
@@ -59,12 +59,17 @@ class ExampleSegment:
     last: int
     fps: float
     parent: Curve = field(repr=False)
-    curve_step_rms: float = 0.0
+    motion_fps: float = 60.0
 
-    @property
+    @cached_property
     def origin(self) -> float:
         """Time of the segment's first key in the parent curve."""
         return self.parent.keys[self.first].time
+
+    @cached_property
+    def curve_step_rms(self) -> float:
+        """RMS of the whole example curve's increments per motion frame (for the HMM's lambda)."""
+        return _step_rms_cached(self.parent, self.fps, self.motion_fps)
 
     @cached_property
     def keys(self) -> tuple[Key, ...]:
@@ -76,7 +81,7 @@ class ExampleSegment:
     def n_keys(self) -> int:
         return self.last - self.first + 1
 
-    @property
+    @cached_property
     def duration(self) -> float:
         """Length in example frames."""
         return self.parent.keys[self.last].time - self.origin
@@ -106,62 +111,19 @@ class ExampleSegment:
 
 
 def sample_curve(curve: Curve, t: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``curve.evaluate(t)`` for many points at once, faster.
-
-    The same Blender-style evaluation as :meth:`Curve.evaluate` (handle
-    correction, then ``x(u) = t``), solved by 14 bisection steps and 3 Newton
-    steps instead of 60 bisections; agrees with it to ~1e-12.
-    """
-    n = len(curve)
-    if n < 2 or t.size == 0:
-        return curve.evaluate(t) if t.size else np.empty(0)
-    kt, kv = curve.times, curve.values
-    seg = np.clip(np.searchsorted(kt, t, side="right") - 1, 0, n - 2)
-    interp = np.array([INTERPOLATIONS.index(k.interpolation) for k in curve.keys])[seg]
-    t0, t1, v0, v1 = kt[seg], kt[seg + 1], kv[seg], kv[seg + 1]
-    u_lin = np.clip((t - t0) / (t1 - t0), 0.0, 1.0)
-    out = np.where(interp == 0, v0, v0 + (v1 - v0) * u_lin)
-    bez = interp == 2
-    if np.any(bez):
-        w_out = np.array([k.out_weight for k in curve.keys])
-        w_in = np.array([k.in_weight for k in curve.keys])
-        s_out = np.array([k.out_slope for k in curve.keys])
-        s_in = np.array([k.in_slope for k in curve.keys])
-        sb = seg[bez]
-        d = (t1 - t0)[bez]
-        a, b = w_out[sb] * d, w_in[sb + 1] * d
-        total = a + b
-        fac = np.where(total > d, d / np.where(total > 0, total, 1.0), 1.0)
-        a, b = a * fac, b * fac
-        tb = np.clip(t[bez], t0[bez], t1[bez])
-        x = np.stack([t0[bez], t0[bez] + a, t1[bez] - b, t1[bez]])
-        y = np.stack([v0[bez], v0[bez] + s_out[sb] * a, v1[bez] - s_in[sb + 1] * b, v1[bez]])
-        lo, hi = np.zeros_like(tb), np.ones_like(tb)
-        for _ in range(14):
-            mid = 0.5 * (lo + hi)
-            below = bezier_point(x, mid) < tb
-            lo = np.where(below, mid, lo)
-            hi = np.where(below, hi, mid)
-        u = 0.5 * (lo + hi)
-        for _ in range(3):
-            mu = 1.0 - u
-            dx = 3 * mu**2 * (x[1] - x[0]) + 6 * mu * u * (x[2] - x[1]) + 3 * u**2 * (x[3] - x[2])
-            fx = bezier_point(x, u) - tb
-            ok = np.abs(dx) > 1e-9
-            u = np.clip(np.where(ok, u - fx / np.where(ok, dx, 1.0), u), lo, hi)
-        out[bez] = bezier_point(y, u)
-    out[t <= kt[0]] = kv[0]
-    out[t >= kt[-1]] = kv[-1]
-    return out
+    """``curve.evaluate(t)`` (the model's Blender 5 evaluation) for an array of frames."""
+    return curve.evaluate(np.asarray(t, dtype=float)) if np.size(t) else np.empty(0)
 
 
 def curve_table(curve: Curve, per_frame: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Points (x, y) on the curve, about ``per_frame`` per frame, for ``np.interp``.
 
     Each Bezier interval is sampled uniformly in its parameter u, where x(u)
-    and y(u) are plain cubics (no inversion of x(u) needed), after the same
-    handle correction as :meth:`Curve.evaluate`; linear intervals need their
-    ends only and constant ones a step.  x is non-decreasing.
+    and y(u) are plain cubics (no inversion of x(u) needed), with the handles
+    of :meth:`Curve.evaluate` (each shortened to the interval on its own, as
+    Blender 5 does); where x(u) folds back only the first crossing of each
+    time is kept, which is the value Blender takes.  Linear intervals need
+    their ends only and constant ones a step.  x is strictly increasing.
     """
     kt, kv = curve.times, curve.values
     n = len(curve)
@@ -179,16 +141,30 @@ def curve_table(curve: Curve, per_frame: float) -> tuple[NDArray[np.float64], ND
     w_in = np.array([k.in_weight for k in curve.keys])[seg + 1]
     s_out = np.array([k.out_slope for k in curve.keys])[seg]
     s_in = np.array([k.in_slope for k in curve.keys])[seg + 1]
-    a, b = w_out * dd, w_in * dd
-    total = a + b
-    fac = np.where(total > dd, dd / np.where(total > 0, total, 1.0), 1.0)
-    a, b = a * fac, b * fac
+    a, b = np.minimum(w_out, 1.0) * dd, np.minimum(w_in, 1.0) * dd
     x = bezier_point(np.stack([t0, t0 + a, t1 - b, t1]), u)
     y = bezier_point(np.stack([v0, v0 + s_out * a, v1 - s_in * b, v1]), u)
     it = interp[seg]
     x = np.where(it == 2, x, np.where(u > 0, np.nextafter(t1, t0), t0))
     y = np.where(it == 2, y, v0)
-    return np.concatenate([x, kt[-1:]]), np.concatenate([y, kv[-1:]])
+    x, y = np.concatenate([x, kt[-1:]]), np.concatenate([y, kv[-1:]])
+    # a fold of x(u): keep the first crossing of every time (strictly increasing x)
+    keep = np.concatenate([[True], x[1:] > np.maximum.accumulate(x)[:-1]])
+    return x[keep], y[keep]
+
+
+_STEP_RMS: dict[tuple[int, float, float], tuple[Curve, float]] = {}
+
+
+def _step_rms_cached(curve: Curve, fps: float, motion_fps: float) -> float:
+    key = (id(curve), fps, motion_fps)
+    hit = _STEP_RMS.get(key)
+    if hit is None or hit[0] is not curve:
+        if len(_STEP_RMS) > 4096:
+            _STEP_RMS.clear()
+        hit = (curve, step_rms(curve, fps, motion_fps))
+        _STEP_RMS[key] = hit
+    return hit[1]
 
 
 def step_rms(curve: Curve, fps: float, motion_fps: float) -> float:
@@ -260,12 +236,11 @@ def segment_curve(
             f"k={k}: no segment can be made (lower -k, or drop the curve)"
         )
     t, v = curve.times, curve.values
-    rms = step_rms(curve, fps, motion_fps)
     out: list[ExampleSegment] = []
     stack = [(0, n - 1)]
     while stack:
         lo, hi = stack.pop()
-        out.append(ExampleSegment(curve.name, source, lo, hi, fps, curve, rms))
+        out.append(ExampleSegment(curve.name, source, lo, hi, fps, curve, motion_fps))
         if hi - lo + 1 >= 2 * k - 1:
             s = _split_index(t, v, lo, hi, k, split)
             stack.append((s, hi))

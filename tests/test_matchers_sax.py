@@ -39,7 +39,9 @@ def test_window_words_equal_textbook_words():
             assert list(sax.sax_word(p[r : r + m], w, a, 0.01)) == naive.word(p[r : r + m], w, a, 0.01)
 
 
-def test_profiles_equal_the_textbook_profile():
+@pytest.mark.parametrize("dense", [0.0, 1.1])  # exact distances by matrix product / by gathering
+def test_profiles_equal_the_textbook_profile(dense, monkeypatch):
+    monkeypatch.setattr(sax, "DENSE", dense)
     rng = np.random.default_rng(8)
     for _ in range(4):
         p = np.cumsum(rng.normal(size=int(rng.integers(60, 150))))

@@ -84,6 +84,26 @@ def Take_of(c):
     return Take({c.name: c}, fps=30)
 
 
+def test_table_of_folding_and_mixed_intervals_agrees_with_the_model():
+    # handles overlapping in time (x(u) folds back: Blender takes the first crossing),
+    # a constant and a linear interval
+    c = Curve(
+        "x",
+        [
+            Key(0.0, 0.0, "bezier", 0.0, 3.0, 0.33, 0.9),
+            Key(4.0, 1.0, "constant", -2.0, 0.0, 0.9),
+            Key(6.0, 0.5, "linear"),
+            Key(9.0, 0.2, "bezier", 0.1, 0.1),
+            Key(12.0, 0.0),
+        ],
+    )
+    t = np.linspace(-1, 13, 20001)
+    x, y = curve_table(c, 256)
+    err = np.abs(np.interp(t, x, y) - c.evaluate(t))
+    near_step = np.abs(t - 6.0) < 0.01
+    assert err[~near_step].max() < 2e-3
+
+
 def test_fast_sampling_agrees_with_the_model_evaluation(example):
     rng = np.random.default_rng(0)
     for name in ("eyeBlinkLeft", "headYaw", "mouthSmileRight"):
@@ -92,5 +112,5 @@ def test_fast_sampling_agrees_with_the_model_evaluation(example):
         ref = c.evaluate(t)
         assert np.abs(sample_curve(c, t) - ref).max() < 1e-9
         x, y = curve_table(c, 32)
-        assert np.all(np.diff(x) >= 0)
+        assert np.all(np.diff(x) > 0)
         assert np.abs(np.interp(t, x, y) - ref).max() < 1e-3 * max(np.ptp(c.values), 1e-3)

@@ -33,6 +33,7 @@ The performance model (:func:`performance_take`)
 from __future__ import annotations
 
 import zlib
+from dataclasses import replace
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
@@ -209,11 +210,23 @@ def _blink_keys(rng: np.random.Generator, n_frames: int, act: float) -> list[Key
 
 
 def _dedupe(keys: list[Key]) -> list[Key]:
+    """Keys in time order, one per frame, and no interval whose two handles overlap in time.
+
+    Overlapping handles (out weight + in weight > 1) make x(u) fold back,
+    which Blender 5 draws as a jump; an animator never leaves one, so both
+    handles are shortened in proportion to 0.95 of the interval.
+    """
     out: list[Key] = []
     for k in sorted(keys, key=lambda k: k.time):
         if out and k.time <= out[-1].time:
             continue
         out.append(k)
+    for i in range(len(out) - 1):
+        total = out[i].out_weight + out[i + 1].in_weight
+        if total > 0.95:
+            f = 0.95 / total
+            out[i] = replace(out[i], out_weight=out[i].out_weight * f)
+            out[i + 1] = replace(out[i + 1], in_weight=out[i + 1].in_weight * f)
     return out
 
 

@@ -29,7 +29,7 @@ from stylize.segmentation import ExampleSegment, curve_table
 __all__ = ["MATCHERS", "Match", "MotionCurve", "Profile", "Query", "make_queries", "motion_curve"]
 
 RANGE_FLOOR = 1e-6
-TABLE_STEP = 1.0 / 16.0
+TABLE_STEP = 1.0 / 8.0
 
 
 @dataclass(frozen=True, eq=False)

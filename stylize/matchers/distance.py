@@ -6,8 +6,10 @@ ScalingFactor) and every start r of the motion curve p,
     d(p(r), q_s) = SSE{ q_s(i) - p(r + i - 1) | i = 1..n(s) }     (paper, eq. for d)
 
 computed exactly for all r at once with the sliding dot product:
-``SSE(r) = ||q||^2 + ||p_r||^2 - 2 q . p_r``, the dot products for every
-query by one batched FFT correlation and the window norms by cumulative sums.
+``SSE(r) = ||q||^2 + ||p_r||^2 - 2 q . p_r``, the dot products for all
+queries of one length by one matrix product with the window matrix (or, for
+long lone queries, a batched FFT correlation) and the window norms by
+cumulative sums.
 
 Offset ("zero centred to account for translational offset")
     ``offset="mean"`` (default) removes each window's and the segment's mean,
@@ -26,6 +28,7 @@ from collections.abc import Sequence
 from typing import Literal
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import NDArray
 
 from stylize.errors import ToonfaceError
@@ -37,7 +40,32 @@ _BATCH = 256
 
 
 def sliding_dots(p: NDArray[np.float64], qs: Sequence[NDArray[np.float64]]) -> list[NDArray[np.float64]]:
-    """``q . p[r:r+m]`` for every query ``q`` (length m) and every start r, by FFT."""
+    """``q . p[r:r+m]`` for every query ``q`` (length m) and every start r.
+
+    Queries of equal length go through one matrix product with the window
+    matrix (BLAS; the cheaper way for the short queries of a dictionary);
+    long ones with few companions through one batched FFT correlation.
+    """
+    n = p.size
+    out: list[NDArray[np.float64] | None] = [None] * len(qs)
+    by_m: dict[int, list[int]] = {}
+    for i, q in enumerate(qs):
+        by_m.setdefault(q.size, []).append(i)
+    long_ones = []
+    for m, idx in by_m.items():
+        if m * len(idx) < 4 * np.log2(n) * 8 and m > 64:
+            long_ones.extend(idx)
+            continue
+        win = sliding_window_view(p, m)
+        d = np.stack([qs[i] for i in idx]) @ win.T
+        for row, i in enumerate(idx):
+            out[i] = d[row]
+    for i, d in zip(long_ones, _fft_dots(p, [qs[i] for i in long_ones]), strict=True):
+        out[i] = d
+    return out  # type: ignore[return-value]
+
+
+def _fft_dots(p: NDArray[np.float64], qs: Sequence[NDArray[np.float64]]) -> list[NDArray[np.float64]]:
     n = p.size
     out: list[NDArray[np.float64]] = []
     if not qs:

@@ -40,6 +40,7 @@ from stylize.errors import ToonfaceError
 from stylize.matchers import MotionCurve, Profile, Query
 
 FLAT = 0.01
+DENSE = 0.25  # above this fraction of windows passing MINDIST, exact distances by one matrix product
 
 
 @lru_cache(maxsize=16)
@@ -172,13 +173,25 @@ def profiles(
         cells = table[qwords[:, None, :], words[None, :, :]]
         md = np.sqrt(m / paa) * np.sqrt(np.sum(cells * cells, axis=2)) / np.sqrt(m)
         dist = np.full(md.shape, np.inf)
-        b, r = np.nonzero(md <= threshold)
-        if b.size:  # exact distance only where the lower bound lets a window through
+        passed = md <= threshold
+        n_pass = int(np.count_nonzero(passed))
+        if n_pass and n_pass < DENSE * passed.size:
+            # few windows pass the lower bound: exact distance for those only
+            b, r = np.nonzero(passed)
             fl = sd[r] < flat
             zw = (win[r] - mu[r, None]) / np.where(fl, 1.0, sd[r])[:, None]
             zw[fl] = 0.0
             ed = np.sqrt(np.sum((zw - ZQ[b]) ** 2, axis=1) / m)
             dist[b, r] = np.where(ed <= threshold, ed, np.inf)
+        elif n_pass:
+            # most pass (a coarse word): one matrix product is cheaper than gathering windows
+            wflat = sd < flat
+            zq2 = np.sum(ZQ * ZQ, axis=1, keepdims=True)
+            zw2 = np.where(wflat, 0.0, float(m))[None, :]
+            dot = (ZQ @ win.T) / np.where(wflat, 1.0, sd)[None, :]  # sum(zq) = 0 removes the mean
+            dot[:, wflat] = 0.0
+            ed = np.sqrt(np.maximum(zq2 + zw2 - 2 * dot, 0.0) / m)
+            dist = np.where(passed & (ed <= threshold), ed, np.inf)
         starts = np.arange(md.shape[1])
         for row, i in enumerate(idx):
             qq = queries[i]

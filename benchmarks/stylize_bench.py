@@ -1,0 +1,150 @@
+"""Benchmark of the stylization core (not a test): ``python benchmarks/stylize_bench.py``.
+
+Prints, for each method, on the real Live Link take (61 channels, 5.5 s at
+60 fps) against the embedded one-minute example database: wall and CPU
+seconds, keys in/out, reduction and RMS; the cost against databases of 1,
+10 and 60 minutes (the database repeated) on a fixed set of channels; and
+the fast distance, SAX and Viterbi matchers against their naive references
+(tests/naive/) on the same input, as a ratio measured in the same run.
+
+Options: ``--channels N`` channels for the database-size series (default 8),
+``--sizes 1 10 60``, ``--skip-naive``, ``--methods distance sax hmm``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from stylize.examples import load_database  # noqa: E402
+from stylize.formats import read_take  # noqa: E402
+from stylize.matchers import distance, hmm, make_queries, motion_curve, sax  # noqa: E402
+from stylize.model import Database  # noqa: E402
+from stylize.pipeline import stylize  # noqa: E402
+from stylize.segmentation import segment_dictionary  # noqa: E402
+from tests.naive import sax as naive_sax  # noqa: E402
+from tests.naive import sse as naive_sse  # noqa: E402
+from tests.naive import viterbi as naive_viterbi  # noqa: E402
+
+TAKE = REPO.parent / "shared/data/external/livelinkface-jmtechart/MySlate_3_Jason_Millers_iPhone.csv"
+
+
+def timed(fn, *a, **kw):
+    w, c = time.perf_counter(), time.process_time()
+    out = fn(*a, **kw)
+    return out, time.perf_counter() - w, time.process_time() - c
+
+
+def real_take_table(take, db, methods):
+    print(
+        f"\n## Real take ({len(take.curves)} channels, {take.duration:.2f} s at {take.fps:g} fps) "
+        "against the embedded 1-minute database\n"
+    )
+    print("| method | wall s | CPU s | keys in | keys out | reduction | RMS | max dev | matches |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for m in methods:
+        (_, rep), wall, cpu = timed(stylize, take, db, m)
+        t = rep.total
+        print(
+            f"| {m} | {wall:.2f} | {cpu:.2f} | {t.keys_in} | {t.keys_out} | {t.reduction:.1%} | "
+            f"{t.rms:.4f} | {t.max_dev:.3f} | {t.matches} |"
+        )
+
+
+def size_table(take, db, methods, sizes, n_channels):
+    names = [n for n in take.channels if np.ptp(take[n].values) > 0.2][:n_channels]
+    sub = take.subset(names)
+    print(f"\n## Database size (the 1-minute database repeated), {len(names)} channels: {', '.join(names)}\n")
+    print("| method | " + " | ".join(f"{s} min CPU s" for s in sizes) + " | CPU per minute of database |")
+    print("|---|" + "---|" * (len(sizes) + 1))
+    for m in methods:
+        cpus = []
+        for s in sizes:
+            big = Database(db.takes * s)
+            _, _, cpu = timed(stylize, sub, big, m)
+            cpus.append(cpu)
+        per = " / ".join(f"{c / s:.3f}" for c, s in zip(cpus, sizes, strict=True))
+        print(f"| {m} | " + " | ".join(f"{c:.2f}" for c in cpus) + f" | {per} |")
+
+
+def naive_table(take, db):
+    print("\n## Fast matcher vs naive reference, same input (channel jawOpen, 24 example segments)\n")
+    print("| matcher | fast CPU s | naive CPU s | ratio | same result |")
+    print("|---|---|---|---|---|")
+    motion = motion_curve(take["jawOpen"], take.fps)
+    segs = segment_dictionary(db, "jawOpen", motion_fps=take.fps)
+    segs = [s for s in segs if s.span_frames(take.fps) < 120][:24]
+    queries = make_queries(segs, take.fps, motion.n, (1.0,))
+    p = motion.p
+
+    prof, _, fast = timed(distance.profiles, motion, queries)
+    ref, _, slow = timed(lambda: [naive_sse.sse_scan(p, q.q) for q in queries])
+    same = all(int(np.argmin(a.dist)) == int(np.argmin(b)) for a, b in zip(prof, ref, strict=True))
+    print(f"| distance (FFT SSE profile) | {fast:.4f} | {slow:.3f} | {slow / fast:.0f}x | {same} |")
+
+    thr, w, a = 0.6, 4, 5
+    flat = sax.FLAT * motion.range
+    prof, _, fast = timed(sax.profiles, motion, queries, alphabet=a, paa=w, threshold=thr)
+    ref, _, slow = timed(lambda: [naive_sax.profile(p, q.q, w, a, flat, thr) for q in queries])
+    same = all(np.allclose(x.dist, y[0], rtol=1e-9) for x, y in zip(prof, ref, strict=True))
+    print(f"| SAX (MINDIST-pruned) | {fast:.4f} | {slow:.3f} | {slow / fast:.0f}x | {same} |")
+
+    few = queries[-3:]
+    h = 6.0
+    phi_p = hmm.features(motion.smooth, motion.slope, motion.curvature, h)
+    chains = []
+    for q in few:
+        idx = hmm.node_indices(q.span, 2)
+        d1 = np.gradient(q.q)
+        chains.append((hmm.features(q.q, d1, np.gradient(d1), h)[idx], q.q[idx]))
+    lam = np.ones(len(few))
+    (cost, _, _), _, fast = timed(
+        hmm.viterbi_batch,
+        phi_p,
+        motion.smooth,
+        [c[0] for c in chains],
+        [c[1] for c in chains],
+        lam,
+        motion.n - 1,
+    )
+    ref, _, slow = timed(
+        lambda: [naive_viterbi.viterbi(phi_p, motion.smooth, c[0], c[1], 1.0)[0] for c in chains]
+    )
+    same = all(np.allclose(x, y, rtol=1e-12) for x, y in zip(cost, ref, strict=True))
+    print(f"| Viterbi, full band (exact), 3 chains | {fast:.4f} | {slow:.3f} | {slow / fast:.0f}x | {same} |")
+    _, _, fast4 = timed(
+        hmm.viterbi_batch, phi_p, motion.smooth, [c[0] for c in chains], [c[1] for c in chains], lam, 4
+    )
+    print(
+        f"| Viterbi, band 4 (the default), 3 chains | {fast4:.4f} | {slow:.3f} | {slow / fast4:.0f}x | "
+        "(banded) |"
+    )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--methods", nargs="+", default=["distance", "sax", "hmm"])
+    ap.add_argument("--sizes", nargs="+", type=int, default=[1, 10, 60])
+    ap.add_argument("--channels", type=int, default=8)
+    ap.add_argument("--skip-naive", action="store_true")
+    args = ap.parse_args()
+    take = read_take(TAKE)
+    db = load_database()
+    import os
+
+    print(f"# stylize benchmark ({os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at start)")
+    real_take_table(take, db, args.methods)
+    if not args.skip_naive:
+        naive_table(take, db)
+    size_table(take, db, args.methods, args.sizes, args.channels)
+
+
+if __name__ == "__main__":
+    main()
