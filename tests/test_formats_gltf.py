@@ -199,3 +199,14 @@ def test_non_monotonic_nan_truncated_and_unknown_animation(tmp_path):
             read_take(tmp_path / "c.glb")
     with pytest.raises(ToonfaceError, match="no animation 'Dance'"):
         read_take(p, animation="Dance")
+
+
+def test_baked_linear_export(tmp_path):
+    take = rich_take()
+    p = write_take(take, tmp_path / "baked.glb", bake_fps=48.0)
+    plain = read_gltf(p, use_extras=False)
+    assert {k.interpolation for c in plain.curves.values() for k in c.keys[:-1]} == {"linear"}
+    t = np.arange(0.0, 33.0, 0.5)  # the bake grid (48 fps samples of a 24 fps take)
+    for name in take.channels:
+        np.testing.assert_allclose(plain[name].evaluate(t), take[name].evaluate(t), atol=1e-6)
+    assert read_take(p)[take.channels[0]].keys == take[take.channels[0]].keys  # extras still exact

@@ -94,7 +94,8 @@ def read_accessor(
         shape=(acc.count, elem),
         strides=(stride, 1),
     )
-    out = np.ascontiguousarray(raw).view(dtype).reshape(acc.count, ncomp).astype(np.float64)
+    with np.errstate(invalid="ignore"):  # NaN in the file is reported below, not warned about
+        out = np.ascontiguousarray(raw).view(dtype).reshape(acc.count, ncomp).astype(np.float64)
     if acc.normalized and acc.componentType in NORMALIZE:
         out = np.maximum(out / NORMALIZE[acc.componentType], -1.0)
     if not np.all(np.isfinite(out)):

@@ -7,6 +7,7 @@ approximated are described in :mod:`stylize.formats.gltf`.
 from __future__ import annotations
 
 import json
+import math
 import re
 from pathlib import Path
 from typing import Any
@@ -193,13 +194,19 @@ def _json_safe(obj: Any) -> Any:
         return None
 
 
-def write_gltf(take: Take, path: str | Path, animation_name: str | None = None) -> Path:
+def write_gltf(
+    take: Take, path: str | Path, animation_name: str | None = None, bake_fps: float | None = None
+) -> Path:
     """Write ``take`` as one glTF animation (``.glb`` binary or ``.gltf`` with embedded data).
 
     Channels named ``<node>.translation|rotation|scale.<c>`` drive node TRS
     (missing components hold the rest pose); all others are morph-target
     weights of a one-triangle mesh ``face``.  Exact keys are kept in
     ``animation.extras.toonface`` (see :mod:`stylize.formats.gltf`).
+
+    ``bake_fps`` samples every curve at that rate and writes LINEAR samplers,
+    for importers that do not honour CUBICSPLINE tangents (Blender 5.0's
+    importer gives the keys AUTO handles: observed with bpy 5.0.1).
     """
     from stylize.formats.canonical import _key_dict
 
@@ -207,9 +214,14 @@ def write_gltf(take: Take, path: str | Path, animation_name: str | None = None) 
     fps = float(take.fps)
     trs: dict[tuple[str, str], dict[str, Curve]] = {}
     morph: list[Curve] = []
+    if bake_fps is not None and not (math.isfinite(bake_fps) and bake_fps > 0):
+        raise ToonfaceError(f"bake_fps must be a positive number, got {bake_fps!r}", path=path)
     for name, c in take.curves.items():
         if not c.keys:
             continue
+        if bake_fps is not None and len(c) > 1:
+            frames, values = c.sample(bake_fps, fps)
+            c = Curve.from_samples(name, values, start=float(frames[0]), step=fps / bake_fps)
         m = TRS_NAME.match(name)
         if m and m["c"] in TRS_COMPONENTS[m["path"]]:
             trs.setdefault((m["node"], m["path"]), {})[m["c"]] = c
