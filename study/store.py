@@ -18,6 +18,7 @@ Without ``resume`` an existing session file is refused, never overwritten.
 from __future__ import annotations
 
 import csv
+import fcntl
 import io
 import json
 import os
@@ -133,10 +134,33 @@ class AppendOnlyCsv:
     columns: tuple[str, ...]
     fsync_each: bool = True
 
-    def open(self) -> None:
-        new = not self.path.exists() or self.path.stat().st_size == 0
-        self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
-        if new:
+    def open(self, exclusive: bool = False, lock: bool = False) -> None:
+        """Open for appending (``exclusive``: the file must not exist yet; ``lock``: one writer only).
+
+        The lock is an ``flock`` held while the session runs; the kernel drops it
+        when the process dies, even by SIGKILL, so a crashed session can be resumed.
+        """
+        flags = os.O_WRONLY | os.O_CREAT | os.O_APPEND | (os.O_EXCL if exclusive else 0)
+        try:
+            self._fd = os.open(self.path, flags, 0o644)
+        except FileExistsError:
+            raise ToonfaceError(
+                "session file appeared while starting (another process?)", path=self.path
+            ) from None
+        if lock:
+            try:
+                fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                os.close(self._fd)
+                self._fd = None
+                raise ToonfaceError(
+                    "this session is open in another process right now", path=self.path
+                ) from None
+        self.ensure_header()
+
+    def ensure_header(self) -> None:
+        """Write the header line if the file is empty (new, or cut back to nothing by a crash)."""
+        if os.fstat(self._fd).st_size == 0:
             os.write(self._fd, _csv_line(list(self.columns)))
             os.fsync(self._fd)
             _fsync_dir(self.path.parent)
@@ -193,12 +217,15 @@ class ResponseStore:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.frames_path.parent.mkdir(parents=True, exist_ok=True)
         write_dataset_description(self.dataset, study)
-        if self.path.exists():
-            self.cut_bytes = _drop_partial_line(self.path)
-            self.existing = self._read_existing()
+        existed = self.path.exists()
         self._answers = AppendOnlyCsv(self.path, RESPONSE_COLUMNS)
         self._frames = AppendOnlyCsv(self.frames_path, FRAME_COLUMNS, fsync_each=False)
-        self._answers.open()
+        # lock before reading what is there: a second process on the same session stops here
+        self._answers.open(exclusive=not resume, lock=True)
+        if existed:
+            self.cut_bytes = _drop_partial_line(self.path)
+            self._answers.ensure_header()
+            self.existing = self._read_existing()
         self._frames.open()
 
     def _read_existing(self) -> pd.DataFrame:

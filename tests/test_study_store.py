@@ -70,3 +70,17 @@ def test_resume_refuses_a_file_that_is_not_a_response_table(tmp_path):
     path.write_text("a,b\n1,2\n")
     with pytest.raises(ToonfaceError, match="cannot resume"):
         ResponseStore(tmp_path / "ds", "toonface", "P01", 1, resume=True)
+
+
+def test_one_writer_per_session_and_a_cut_header_is_rewritten(tmp_path):
+    store = ResponseStore(tmp_path / "ds", "toonface", "P01", 1, resume=False)
+    with pytest.raises(ToonfaceError, match="open in another process"):
+        ResponseStore(tmp_path / "ds", "toonface", "P01", 1, resume=True)
+    store.close()
+    # a crash while the header was being written leaves half a header line
+    path = store.path
+    path.write_bytes(b"participant,sex,ag")
+    again = ResponseStore(tmp_path / "ds", "toonface", "P01", 1, resume=True)
+    again.append_answer(answer(1, "expressive", 3))
+    again.close()
+    assert list(read_responses(path).rating) == [3]
