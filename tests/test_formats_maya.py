@@ -158,3 +158,24 @@ def test_truncated_and_foreign_files(tmp_path):
     p.write_text(good.replace("film", "bogus"))
     with pytest.raises(ToonfaceError, match="unknown timeUnit 'bogus'"):
         read_take(p)
+
+
+def test_version_1_0_keys_have_no_breakdown_flag(tmp_path):
+    p = anim_file(tmp_path, ["0 0 fixed fixed 1 1 45 1 45 1", "24 1 linear linear 1 1"])
+    p.write_text(p.read_text().replace("animVersion 1.1", "animVersion 1.0"))
+    c = read_take(p)["jawOpen"]
+    assert c.keys[0].out_slope == pytest.approx(1 / 24) and not c.keys[0].breakdown
+
+
+def test_fbx_rotation_converts_as_an_angular_maya_curve(tmp_path, external):
+    tk = read_take(external / "ufbx-maya-curves" / "maya_interpolation_modes_7500_ascii.fbx")
+    tk.curves["pCube1.rotateY"] = tk["pCube1.translateX"].copy(name="pCube1.rotateY")
+    out = write_take(tk, tmp_path / "r.anim")
+    text = out.read_text()
+    assert (
+        "anim rotate.rotateY rotateY pCube1 " in text
+        and "anim translate.translateX translateX pCube1 " in text
+    )
+    assert "output angular;" in text and "output linear;" in text
+    back = read_take(out)
+    assert_same_keys(tk, back, tol=1e-9)

@@ -244,11 +244,14 @@ def _parse_keys(
     angle_rad: float,
     path: Path,
     approximated: list[str],
+    has_breakdown: bool = True,
 ) -> Curve:
     """Turn key lines into Keys (see the module docstring for the mapping)."""
     raw = []
     for i, (line, tok) in enumerate(rows):
         where = f"channel {name!r} key {i}:"
+        if not has_breakdown and len(tok) >= 6:  # animVersion 1.0 keys have no breakdown flag
+            tok = [*tok[:6], "0", *tok[6:]]
         if len(tok) < 7:
             raise ToonfaceError(f"line {line}: {where} a key needs at least 7 fields", path=path)
         t = _float(tok[0], path, line, f"{where} time") * per_frame
@@ -398,8 +401,9 @@ def read_anim(path: str | Path) -> Take:
         out = b["output"]
         scale = {"linear": LINEAR_UNITS_CM[lin], "angular": ANGULAR_UNITS_RAD[ang]}.get(out, 1.0)
         curves[name] = _parse_keys(
-            b["keys"], name, b["weighted"], fps, per_frame, scale, ANGULAR_UNITS_RAD[ang], path, approximated
-        )
+            b["keys"], name, b["weighted"], fps, per_frame, scale, ANGULAR_UNITS_RAD[ang], path, approximated,
+            has_breakdown=header.get("animVersion") != "1.0",
+        )  # fmt: skip
         channels[name] = {"node": b["node"], "attr": b["full"], "leaf": b["leaf"], "output": out}
         for inf in ("preInfinity", "postInfinity"):
             if b[inf] != "constant":
@@ -454,6 +458,16 @@ def _anim_data(lines: _Lines, path: Path) -> dict[str, Any]:
             raise ToonfaceError(f"line {line}: unexpected {key!r} in animData", path=path)
 
 
+def _output_of(name: str) -> str:
+    """Maya's output type for a channel named like a Maya transform attribute (FBX/.anim names)."""
+    leaf = name.rsplit(".", 1)[-1]
+    if re.fullmatch(r"rotate[XYZ]?", leaf):
+        return "angular"
+    if re.fullmatch(r"translate[XYZ]?", leaf):
+        return "linear"
+    return "unitless"
+
+
 def _maya_name(name: str) -> str:
     """A valid Maya attribute/node name: letters, digits, underscores, not starting with a digit."""
     clean = re.sub(r"[^A-Za-z0-9_]", "_", name)
@@ -481,7 +495,8 @@ def write_anim(take: Take, path: str | Path) -> Path:
     segments get ``linear`` tangents on both sides, constant ones a ``step``
     out tangent.  Units, node and attribute names come from
     ``take.meta["maya"]`` when the take was read from an .anim file;
-    otherwise channels are unitless attributes of a node named by the rig.
+    otherwise channels are attributes of a node named by the rig, unitless
+    unless named like Maya's ``rotateX`` (angular) or ``translateX`` (linear).
     Each block is preceded by a comment with the channel's own name, which
     the reader restores (Maya ignores it); the attribute name itself is made
     valid for Maya (letters, digits, underscores).
@@ -509,10 +524,13 @@ def write_anim(take: Take, path: str | Path) -> Path:
             continue
         info = chans.get(name, {})
         node = info.get("node") or _maya_name(take.rig) or "toonface"
-        output = info.get("output", "unitless")
+        output = info.get("output") or _output_of(name)
         scale = {"linear": LINEAR_UNITS_CM[lin], "angular": ANGULAR_UNITS_RAD[ang]}.get(output, 1.0)
         leaf = info.get("leaf") or _maya_name(name)
         attr = info.get("attr") or leaf
+        plug = re.fullmatch(r"(.+)\.((translate|rotate|scale)[XYZ])", name)
+        if plug and not info:  # "pCube1.rotateY" (FBX names): Maya's own node and plug
+            node, leaf, attr = _maya_name(plug[1]), plug[2], f"{plug[3]}.{plug[2]}"
         while (node, attr) in used:
             leaf = attr = f"{attr}_"
         used.add((node, attr))
