@@ -75,6 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--progress", action="store_true", help="print 'saved n/N' after every answer")
     p.add_argument("--quit-at", type=int, help=argparse.SUPPRESS)  # tests: ESC + Y at the n-th rating
+    p.add_argument("--quit-at-clip", type=int, help=argparse.SUPPRESS)  # tests: ESC + Y during the n-th clip
 
     p = sub.add_parser("simulate", help="simulated participants run the real experiment (under Xvfb)")
     common(p)
@@ -184,7 +185,9 @@ def _run(args: argparse.Namespace) -> int:
         from study.simulate import check_model_covers
 
         check_model_covers(model, prepared.schedule)
-        responder = SimulatedParticipant(model, prepared.schedule.seed, info, quit_at=args.quit_at)
+        responder = SimulatedParticipant(
+            model, prepared.schedule.seed, info, quit_at=args.quit_at, quit_at_clip=args.quit_at_clip
+        )
     frame_step = args.frame_step or (model.frame_step if model is not None else 1)
     result = run_session(
         config,

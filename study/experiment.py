@@ -88,15 +88,23 @@ class Responder:
 class SimulatedParticipant(Responder):
     """Presses keys like a participant, with ratings from the rating model.
 
-    ``quit_at``: press ESC (and confirm with Y) at the n-th rating screen of
-    this run (1-based); for testing the clean exit.
+    ``quit_at`` / ``quit_at_clip``: press ESC (and confirm with Y) at the n-th
+    rating screen / while the n-th clip of this run plays (1-based); for
+    testing the clean exit.
     """
 
     def __init__(
-        self, model: RatingModel, seed: int, info: ParticipantInfo, quit_at: int | None = None
+        self,
+        model: RatingModel,
+        seed: int,
+        info: ParticipantInfo,
+        quit_at: int | None = None,
+        quit_at_clip: int | None = None,
     ) -> None:
-        self.model, self.seed, self.info, self.quit_at = model, seed, info, quit_at
+        self.model, self.seed, self.info = model, seed, info
+        self.quit_at, self.quit_at_clip = quit_at, quit_at_clip
         self.ratings_seen = 0
+        self.clips_seen = 0
 
     def _press(self, key: str) -> None:
         event._onPygletKey(key, 0, emulated=True)
@@ -122,6 +130,10 @@ class SimulatedParticipant(Responder):
             )
             # even trials on the keypad: both key sets a participant may use go through the session
             self._press(f"num_{rating}" if trial.trial % 2 == 0 else str(rating))
+        elif screen == "clip":
+            self.clips_seen += 1
+            if self.quit_at_clip is not None and self.clips_seen == self.quit_at_clip:
+                self._press("escape")
         elif screen == "confirm":
             self._press("y")
         else:
@@ -269,6 +281,7 @@ class Session:
     def _show_clip(self, trial: Trial) -> PlaybackLog:
         while True:
             self._fixate()
+            self.responder.screen_shown("clip", trial)
             log = self.player.play(
                 trial.clip_path, trial.clip, trial.audio, check_escape=self._escape_pressed
             )

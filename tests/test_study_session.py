@@ -172,6 +172,11 @@ def test_escape_quits_cleanly_and_resume_completes(setup):
     assert len(read_responses(path)) == 4
     # without --resume the id is refused; with it the session completes where it stopped
     assert study(*run_args(protocol, manifest, out, "P02"), check=False).returncode == 2
+    # resumed, then ESC during the 2nd clip of this run: trial 2's clip replays for its 2 open
+    # questions, trial 3's clip is cut short, nothing of trial 3 is recorded
+    proc = study(*run_args(protocol, manifest, out, "P02", "--resume", "--quit-at-clip", "2"))
+    assert "quit by participant, 6/16" in proc.stderr
+    assert list(read_responses(path).trial) == [1, 1, 1, 2, 2, 2]
     proc = study(*run_args(protocol, manifest, out, "P02", "--resume"))
     assert "complete, 16/16" in proc.stderr
     df = read_responses(path)
