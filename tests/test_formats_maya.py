@@ -179,3 +179,11 @@ def test_fbx_rotation_converts_as_an_angular_maya_curve(tmp_path, external):
     assert "output angular;" in text and "output linear;" in text
     back = read_take(out)
     assert_same_keys(tk, back, tol=1e-9)
+
+
+def test_tangent_angle_unit_of_a_curve(tmp_path):
+    p = anim_file(
+        tmp_path, [f"0 0 fixed fixed 1 1 0 {math.pi / 4} 1 {math.pi / 4} 1", "24 1 linear linear 1 1 0"]
+    )
+    p.write_text(p.read_text().replace("  weighted 0;", "  weighted 0;\n  tangentAngleUnit rad;"))
+    assert read_take(p)["jawOpen"].keys[0].out_slope == pytest.approx(1 / 24)

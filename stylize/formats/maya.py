@@ -32,7 +32,9 @@ Angle and weight
     file's angular unit) and ``weight = hypot(x, y)``.  Hence, with ``s`` the
     internal units per file value unit and ``fps`` the file's frame rate:
 
-    * slope in file value units per frame: ``tan(angle) / (s * fps)``;
+    * slope in file value units per frame: ``tan(angle) / (s * fps)``
+      (the angle in the curve's ``tangentAngleUnit``, else the file's
+      ``angularUnit``);
     * handle length in seconds: ``weight * cos(angle) / 3``, which as a
       fraction of the neighbouring interval is toonface's tangent weight.
 
@@ -401,7 +403,8 @@ def read_anim(path: str | Path) -> Take:
         out = b["output"]
         scale = {"linear": LINEAR_UNITS_CM[lin], "angular": ANGULAR_UNITS_RAD[ang]}.get(out, 1.0)
         curves[name] = _parse_keys(
-            b["keys"], name, b["weighted"], fps, per_frame, scale, ANGULAR_UNITS_RAD[ang], path, approximated,
+            b["keys"], name, b["weighted"], fps, per_frame, scale,
+            ANGULAR_UNITS_RAD[b.get("tangentAngleUnit", ang)], path, approximated,
             has_breakdown=header.get("animVersion") != "1.0",
         )  # fmt: skip
         channels[name] = {"node": b["node"], "attr": b["full"], "leaf": b["leaf"], "output": out}
@@ -452,8 +455,10 @@ def _anim_data(lines: _Lines, path: Path) -> dict[str, Any]:
                 data[key] = _flag(tok[1], path, line, "weighted")
             else:
                 data[key] = tok[1]
-        elif key in ("tangentType",):
-            continue
+        elif key == "tangentAngleUnit":  # the unit of this curve's tangent angles
+            if len(tok) != 2 or tok[1] not in ANGULAR_UNITS_RAD:
+                raise ToonfaceError(f"line {line}: tangentAngleUnit must be one of deg, rad, min", path=path)
+            data["tangentAngleUnit"] = tok[1]
         else:
             raise ToonfaceError(f"line {line}: unexpected {key!r} in animData", path=path)
 
