@@ -32,6 +32,8 @@ HEAD_NAME = "toonface-head"
 EYE_RADIUS = 0.25
 EYE_X, EYE_Z = 0.36, 0.1
 NECK = (0.0, 0.0, -0.95)
+# the glint pokes out of the eyeball but stays under the lid shell, so a blink hides it
+GLINT_DIR = np.array([0.27, -0.92, 0.3]) / np.linalg.norm([0.27, -0.92, 0.3])
 
 COLORS = {
     "skin": (1.0, 0.78, 0.64),
@@ -296,7 +298,7 @@ def _build_eyes(root: bpy.types.Object, head: bpy.types.Object, coll: bpy.types.
         up = _lid(side, True, coll)
         low = _lid(side, False, coll)
         hv, hf = _sphere(10, 6)
-        hl = _mesh_object(f"ToonGlint.{tag}", hv * 0.034 + (0.065, -EYE_RADIUS * 0.9, 0.075), hf,
+        hl = _mesh_object(f"ToonGlint.{tag}", hv * 0.03 + GLINT_DIR * EYE_RADIUS * 0.94, hf,
                           ["white"], [0] * len(hf), coll)  # fmt: skip
         for ob in (eye, up, low, hl):
             ob.parent = socket

@@ -264,12 +264,32 @@ def test_cli_exits_2_naming_the_failed_clip_and_executor_runs_batches(
 def test_keys_round_trip_through_a_saved_blend(tmp_path: Path) -> None:
     """Take -> Blender action -> .blend on disk -> Take: every key and handle to 1e-9."""
     from render.blendio import export_blend, read_blend
+    from render.cli import main
+    from stylize.errors import run_cli
+    from stylize.formats import write_take
 
     rng = np.random.default_rng(3)
     take = _random_take(rng)
     result = export_blend(take, "toonface-head", tmp_path / "take.blend")
     assert result["missing_channels"] == []
     back = read_blend(tmp_path / "take.blend")
+    # the same through the CLI: export-blend, then import-blend to canonical JSON
+    write_take(take, tmp_path / "take.json")
+    cli = [
+        "export-blend",
+        str(tmp_path / "take.json"),
+        "--rig",
+        "toonface-head",
+        "--out",
+        str(tmp_path / "c.blend"),
+    ]
+    assert run_cli(main, cli) == 0
+    assert (
+        run_cli(main, ["import-blend", str(tmp_path / "c.blend"), "--out", str(tmp_path / "back.json")]) == 0
+    )
+    from stylize.formats import read_take
+
+    assert read_take(tmp_path / "back.json").curves == back.curves
     assert back.fps == take.fps and set(back.channels) == set(take.channels)
     for name, c in take.curves.items():
         b = back[name]
@@ -306,6 +326,7 @@ def test_blender_evaluates_the_curves_as_the_model_does(tmp_path: Path) -> None:
     assert r["fcurve_max_err"] < 2e-5  # float32 storage in Blender
     assert r["depsgraph_max_err"] < 2e-5
     assert r["keys_written"] == r["keys_in_take"]
+    assert r["edited"] == [2] and abs(r["moved"] - 0.25) < 1e-6 and r["others_exact"]
 
 
 def _child_eval(out: str) -> None:  # runs in a child process: imports bpy
@@ -340,7 +361,19 @@ def _child_eval(out: str) -> None:  # runs in a child process: imports bpy
             want = np.clip(float(take[name].evaluate(t)), kb.slider_min, kb.slider_max)
             derr = max(derr, abs(kb.value - want))
         derr = max(derr, abs(rig.root["headYaw"] - float(take["headYaw"].evaluate(t))))
+    # an animator moves one key in Blender: it comes back moved (float32), every other key exact
+    fc = fcs['key_blocks["jawOpen"].value']
+    fc.keyframe_points[2].co.y += 0.25
+    fc.keyframe_points[2].handle_left.y += 0.25
+    fc.keyframe_points[2].handle_right.y += 0.25
+    back = A.take_from_action(act)
+    edited = [
+        i for i, (a, b) in enumerate(zip(take["jawOpen"].keys, back["jawOpen"].keys, strict=True)) if a != b
+    ]
+    moved = back["jawOpen"].keys[2].value - take["jawOpen"].keys[2].value
+    others_exact = all(back[n].keys == take[n].keys for n in take.channels if n != "jawOpen")
     result = {"fcurve_max_err": ferr, "depsgraph_max_err": derr, "handle_types": sorted(types)}
+    result.update(edited=edited, moved=moved, others_exact=others_exact)
     result.update(
         slots=len(act.slots), layers=len(act.layers), keys_written=nkeys, keys_in_take=take.key_count
     )
