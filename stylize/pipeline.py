@@ -57,7 +57,10 @@ class Params:
     (match every example curve against every channel), ``skip_short``
     (skip example curves with fewer than k keys rather than fail),
     ``couple`` (groups of channels sharing key times, or "auto"), ``bounds``
-    ("auto" keeps blendshape keys within [0, 1], None; :mod:`stylize.warping`).
+    ("auto" keeps blendshape keys within [0, 1], None), ``reject`` (drop a
+    match whose warped keys stray more than this fraction of the range, RMS)
+    and ``overshoot`` (shorten handles rising above their interval by more
+    than this fraction of the range); see :mod:`stylize.warping`.
     distance: ``offset`` (mean|start|none).  sax: ``alphabet`` (3..10),
     ``paa`` (w, PAA segments, <= every query's length).  hmm: ``band`` (largest
     jump k - j per example node), ``hmm_step`` (motion frames between example
@@ -86,6 +89,8 @@ class Params:
     lam: float | None = None
     gain_limits: tuple[float, float] = field(default=(0.25, 4.0))
     bounds: str | None = "auto"
+    reject: float | None = 0.15
+    overshoot: float | None = 0.05
 
     def resolved(self, method: str) -> Params:
         return dataclasses.replace(
@@ -132,6 +137,10 @@ class Params:
             bad(f"feature_frames={self.feature_frames!r}: must be positive")
         if self.lam is not None and not (np.isfinite(self.lam) and self.lam > 0):
             bad(f"lam={self.lam!r}: lambda must be positive (or None for the paper's ratio)")
+        for name in ("reject", "overshoot"):
+            v = getattr(self, name)
+            if v is not None and not (np.isfinite(v) and v > 0):
+                bad(f"{name}={v!r}: must be a positive fraction of the range (or None)")
         if self.bounds not in (None, "auto"):
             bad(f"bounds={self.bounds!r}: use auto or None")
         lo, hi = self.gain_limits
@@ -216,15 +225,17 @@ def stylize_curve(
             if queries:
                 cov.offer(matcher(motion, queries, **kw))
         matches = cov.result()
-    out = assemble(
+    out, kept = assemble(
         motion,
         matches,
         amplitude=str(params.amplitude),
         gap_tolerance=params.gap_tolerance,
         gain_limits=params.gain_limits,
         bounds=params.bounds,
+        reject=params.reject,
+        overshoot=params.overshoot,
     )
-    return out, len(matches)
+    return out, len(kept)
 
 
 def stylize(
@@ -376,6 +387,18 @@ def build_parser() -> argparse.ArgumentParser:
         default=d.bounds,
         choices=("auto", None),
         help="auto: keep blendshape keys within [0, 1]; none",
+    )
+    g.add_argument(
+        "--reject",
+        type=_tolerance,
+        default=d.reject,
+        help="drop matches straying more than this fraction of the range (RMS), or none",
+    )
+    g.add_argument(
+        "--overshoot",
+        type=_tolerance,
+        default=d.overshoot,
+        help="shorten handles overshooting by more than this fraction of the range, or none",
     )
     g.add_argument("--smooth-frames", type=int, default=d.smooth_frames)
     g.add_argument("--emotion", help="use only examples of this emotion")

@@ -39,6 +39,11 @@ Bounds
     outside is put on the bound with flat tangents, as an animator keys a
     shape at rest or full on; ``None`` leaves values alone.
 
+Quality guards (:func:`assemble`)
+    A match whose warped keys still stray far from the mocap is dropped and
+    bridged (``reject``), and handles that would overshoot their interval are
+    shortened with their direction kept (``overshoot``, :func:`guard_handles`).
+
 Output keys carry explicit tangents (``tangent_type`` "aligned"), so that a
 DCC tool does not recompute warped slopes as auto tangents.
 """
@@ -210,6 +215,29 @@ def within_bounds(keys: list[Key], lo: float, hi: float) -> list[Key]:
     return out
 
 
+def guard_handles(keys: list[Key], limit_floor: float) -> list[Key]:
+    """Shorten handles that rise higher than their interval's value change.
+
+    A handle's height is ``|slope| * weight * interval``; where it exceeds
+    ``max(|v1 - v0|, limit_floor)`` the handle is shortened to that height.
+    Its direction (the slope) is kept, so continuity of the tangent at the
+    key is too; only the overshoot goes (Blender's and Maya's clamped
+    tangents do the same to auto handles).
+    """
+    out = list(keys)
+    for i in range(len(out) - 1):
+        k0, k1 = out[i], out[i + 1]
+        if k0.interpolation != "bezier":
+            continue
+        d = k1.time - k0.time
+        limit = max(abs(k1.value - k0.value), limit_floor)
+        if abs(k0.out_slope) * k0.out_weight * d > limit:
+            out[i] = replace(k0, out_weight=max(limit / (abs(k0.out_slope) * d), 1e-3))
+        if abs(k1.in_slope) * k1.in_weight * d > limit:
+            out[i + 1] = replace(k1, in_weight=max(limit / (abs(k1.in_slope) * d), 1e-3))
+    return out
+
+
 def assemble(
     motion: MotionCurve,
     matches: Sequence[Match],
@@ -218,26 +246,59 @@ def assemble(
     gap_tolerance: float | None = None,
     gain_limits: tuple[float, float] = (0.25, 4.0),
     bounds: str | None = "auto",
-) -> Curve:
-    """The stylized curve: warped segments on their spans, bridges in between."""
+    reject: float | None = 0.15,
+    overshoot: float | None = 0.05,
+) -> tuple[Curve, list[Match]]:
+    """The stylized curve: warped segments on their spans, bridges in between.
+
+    Parameters
+    ----------
+    reject : float, optional
+        A match whose warped keys stray from the smoothed mocap on its span
+        by more than ``reject * range`` (RMS) is dropped and its span bridged
+        instead: a last check after amplitude fitting and warping, which a
+        scale-free (SAX) match needs most.  None keeps every match.
+    overshoot : float, optional
+        :func:`guard_handles` with a floor of ``overshoot * range``; None
+        leaves handles as warped.
+
+    Returns
+    -------
+    (Curve, list of Match)
+        The curve and the matches it kept.
+    """
+    if bounds not in (None, "auto"):
+        raise ToonfaceError(f"unknown bounds {bounds!r} (use auto or None)")
+    blend = bounds == "auto" and motion.p.min() >= 0.0 and motion.p.max() <= 1.0
+    warped: list[tuple[Match, list[Key]]] = []
+    for m in sorted(matches, key=lambda m: m.start):
+        keys = warp_segment(m, motion, amplitude=amplitude, gain_limits=gain_limits)
+        if blend:
+            keys = within_bounds(keys, 0.0, 1.0)
+        if reject is not None:
+            w = sample_curve(Curve(motion.name, keys), motion.start + np.arange(m.start, m.end + 1.0))
+            rms = float(np.sqrt(np.mean((w - motion.smooth[m.start : m.end + 1]) ** 2)))
+            if rms > reject * motion.range:
+                continue
+        warped.append((m, keys))
     runs: list[list[Key]] = []
     pos = 0
-    for m in sorted(matches, key=lambda m: m.start):
+    for m, keys in warped:
         if m.start > pos:
             runs.append(bridge_gap(motion, pos, m.start, gap_tolerance))
-        runs.append(warp_segment(m, motion, amplitude=amplitude, gain_limits=gain_limits))
+        runs.append(keys)
         pos = m.end
     if pos < motion.n - 1 or not runs:
         runs.append(bridge_gap(motion, pos, motion.n - 1, gap_tolerance))
-    keys: list[Key] = []
-    if bounds not in (None, "auto"):
-        raise ToonfaceError(f"unknown bounds {bounds!r} (use auto or None)")
-    if bounds == "auto" and motion.p.min() >= 0.0 and motion.p.max() <= 1.0:
+    if blend:
         runs = [within_bounds(r, 0.0, 1.0) for r in runs]
+    keys_out: list[Key] = []
     for run in runs:
-        if keys and abs(keys[-1].time - run[0].time) < 1e-9:
-            keys[-1] = _merge(keys[-1], run[0])
-            keys.extend(run[1:])
+        if keys_out and abs(keys_out[-1].time - run[0].time) < 1e-9:
+            keys_out[-1] = _merge(keys_out[-1], run[0])
+            keys_out.extend(run[1:])
         else:
-            keys.extend(run)
-    return Curve(motion.name, keys)
+            keys_out.extend(run)
+    if overshoot is not None:
+        keys_out = guard_handles(keys_out, overshoot * motion.range)
+    return Curve(motion.name, keys_out), [m for m, _ in warped]

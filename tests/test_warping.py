@@ -59,9 +59,10 @@ def test_each_warped_segment_meets_the_mocap_with_its_value_and_tangent(problem)
 
 def test_assembled_curve_is_c1_at_every_join_and_every_key(problem):
     motion, matches = problem
-    c = assemble(motion, matches, gap_tolerance=0.05)
+    c, kept = assemble(motion, matches, gap_tolerance=0.05)
+    assert kept
     assert c.start == 0 and c.end == motion.n - 1
-    joins = sorted({m.start for m in matches} | {m.end for m in matches} - {0, motion.n - 1})
+    joins = sorted({m.start for m in kept} | {m.end for m in kept} - {0, motion.n - 1})
     assert joins
     assert_c1_at(c, joins, motion.range)
     assert_c1_at(c, c.times[1:-1], motion.range)
