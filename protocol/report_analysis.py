@@ -21,6 +21,9 @@ EXPERIMENTS = {"unrefined": (1, "Main results of experiment 1, unrefined."),
 QUESTION_NAMES = {"expressive": "Expressiveness", "appealing": "Appeal", "cartoony": "Cartooniness",
                   "message": "Expression of the message"}  # fmt: skip
 HEAD = ("Variable", "Effect", "F-test", "Post hoc analysis")
+EFFECT_NAMES = {"condition": "Animation type", "emotion": "Emotion",
+                "sex:condition": "Animation type and sex", "condition:emotion": "Animation type and emotion",
+                "sex:condition:emotion": "Animation type, emotion and sex"}  # fmt: skip
 
 
 def _summary(ctx: RunContext, exp: str) -> dict[str, Any]:
@@ -89,6 +92,10 @@ def _fmt(v: Any, digits: int = 4) -> str:
     return "" if v is None else str(v)
 
 
+def _effect(effect: str) -> str:
+    return EFFECT_NAMES.get(effect, effect.replace(":", " x "))
+
+
 def _sphericity_section(ctx: RunContext) -> Section:
     s = Section("Sphericity and Greenhouse-Geisser", "sphericity")
     s.p(
@@ -101,7 +108,7 @@ def _sphericity_section(ctx: RunContext) -> Section:
         rows = _summary(ctx, exp).get("sphericity") or []
         if not rows:
             continue
-        changed = [f"{QUESTION_NAMES.get(r['question'], r['question'])}: {r['effect']}" for r in rows
+        changed = [f"{QUESTION_NAMES.get(r['question'], r['question'])}: {_effect(r['effect'])}" for r in rows
                    if r.get("correction_changes_decision")]  # fmt: skip
         s.p(
             f"Experiment {n}: "
@@ -113,7 +120,7 @@ def _sphericity_section(ctx: RunContext) -> Section:
         )
         head = ["question", "effect", "Mauchly W", "Mauchly p", "GG epsilon", "p", "p (GG)", "GG changes it"]
         body = [
-            [QUESTION_NAMES.get(r["question"], r["question"]), r["effect"], _fmt(r.get("mauchly_w")),
+            [QUESTION_NAMES.get(r["question"], r["question"]), _effect(r["effect"]), _fmt(r.get("mauchly_w")),
              _fmt(r.get("mauchly_p")), _fmt(r.get("eps_gg")), _fmt(r.get("p")), _fmt(r.get("p_gg")),
              _fmt(bool(r.get("correction_changes_decision")))]
             for r in rows

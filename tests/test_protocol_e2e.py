@@ -49,28 +49,37 @@ def _status(stderr: str) -> dict[str, str]:
 
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
+    """The quick run, its stylize and render batches sent to a local Dask cluster (--executor dask://)."""
     pytest.importorskip("bpy")
+    distributed = pytest.importorskip("distributed")
     if shutil.which("ffmpeg") is None or (shutil.which("xvfb-run") is None and not os.environ.get("DISPLAY")):
         pytest.skip("needs ffmpeg and a display (or xvfb-run)")
     out = tmp_path_factory.mktemp("quick") / "run"
-    t0 = time.time()
-    proc = _run(["run", "--quick", "--out", str(out), "-j", "2", "--no-progress"], timeout=600)
-    seconds = time.time() - t0
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, host="127.0.0.1"
+    ) as cluster:
+        spec = "dask://" + cluster.scheduler_address.removeprefix("tcp://")
+        t0 = time.time()
+        proc = _run(["run", "--quick", "--out", str(out), "--executor", spec, "-j", "2", "--no-progress"],
+                    timeout=600)  # fmt: skip
+        seconds = time.time() - t0
+        prefixes = set(cluster.scheduler.task_prefixes)  # what the cluster ran, by function name
     assert proc.returncode == 0, proc.stderr[-3000:]
-    return out, seconds, proc
+    return out, seconds, proc, prefixes
 
 
 def test_quick_run_finishes_in_under_three_minutes(quick_run):
-    out, seconds, proc = quick_run
+    out, seconds, proc, prefixes = quick_run
     print(f"quick protocol run: {seconds:.1f} s")
     assert seconds < 180
+    assert {"stylize_job", "run_job"} <= prefixes  # stylize and render batches ran on the Dask cluster
     assert _status(proc.stderr) == dict.fromkeys(STAGES, "running")
     for s in STAGES:
         assert json.loads((out / s / "stage.json").read_text())["stage"] == s
 
 
 def test_quick_run_keeps_every_condition_and_renders_every_clip(quick_run):
-    out, _, _ = quick_run
+    out, *_ = quick_run
     cfg = apply_quick(load_config(None)[0])
     manifest, base = load_clip_manifest(out / "render" / "clips" / "manifest.json")
     got = {(c.condition, c.emotion, c.example) for c in manifest.clips}
@@ -92,7 +101,7 @@ def test_quick_run_keeps_every_condition_and_renders_every_clip(quick_run):
 def test_mouth_and_jaw_come_from_mocap_in_every_clip(quick_run):
     from stylize.formats import read_take
 
-    out, _, _ = quick_run
+    out, *_ = quick_run
     index = json.loads((out / "stylize" / "takes.json").read_text())
     takes = {c["clip_id"]: read_take(out / "stylize" / c["take"]) for c in index["clips"]}
     for c in index["clips"]:
@@ -112,7 +121,7 @@ def test_every_simulated_participant_answered_every_trial(quick_run):
     from study.config import load_study_config
     from study.design import expected_answers
 
-    out, _, _ = quick_run
+    out, *_ = quick_run
     proto = load_study_config(out / "study" / "protocol.toml")
     files = sorted((out / "study" / "responses" / "data").glob("*.csv"))
     cfg = apply_quick(load_config(None)[0])
@@ -127,7 +136,7 @@ def test_every_simulated_participant_answered_every_trial(quick_run):
 
 
 def test_tables_have_the_papers_layout_and_df(quick_run):
-    out, _, _ = quick_run
+    out, *_ = quick_run
     cfg = apply_quick(load_config(None)[0])
     n1, n2 = cfg.simulation.participants, cfg.simulation.refined_participants
     t1 = next((out / "analysis" / "unrefined").glob("table*.md")).read_text()
@@ -140,7 +149,7 @@ def test_tables_have_the_papers_layout_and_df(quick_run):
 
 
 def test_second_run_with_nothing_changed_skips_every_stage_in_seconds(quick_run):
-    out, _, _ = quick_run
+    out, *_ = quick_run
     before = {s: (out / s / "stage.json").read_text() for s in STAGES}
     t0 = time.time()
     proc = _run(["run", "--quick", "--out", str(out), "--no-progress"], timeout=300)
@@ -152,7 +161,7 @@ def test_second_run_with_nothing_changed_skips_every_stage_in_seconds(quick_run)
 
 
 def test_another_protocol_in_the_same_out_dir_is_refused(quick_run, tmp_path):
-    out, _, _ = quick_run
+    out, *_ = quick_run
     cfg = tmp_path / "other"
     assert _run(["init", str(cfg)]).returncode == 0
     toml = cfg / "protocol.toml"
@@ -163,7 +172,7 @@ def test_another_protocol_in_the_same_out_dir_is_refused(quick_run, tmp_path):
 
 
 def test_kill_between_stages_keeps_finished_stages_and_resumes(quick_run, tmp_path):
-    out, _, _ = quick_run
+    out, *_ = quick_run
     run = tmp_path / "run"
     shutil.copytree(out, run)
     for s in ("analysis", "report"):  # as if the run had been stopped after the study
@@ -199,7 +208,7 @@ def test_kill_between_stages_keeps_finished_stages_and_resumes(quick_run, tmp_pa
 
 
 def test_report_is_self_contained_and_complete(quick_run):
-    out, _, _ = quick_run
+    out, *_ = quick_run
     html = (out / "report" / "index.html").read_text()
     md = (out / "report" / "report.md").read_text()
     for text in ("What was simulated", "Table 1", "Table 2", "Figure 2", "Figure 3", "Sphericity",
@@ -220,7 +229,7 @@ def test_report_is_self_contained_and_complete(quick_run):
 def test_report_renders_in_headless_chromium(quick_run, tmp_path):
     from matplotlib.image import imread
 
-    out, _, _ = quick_run
+    out, *_ = quick_run
     shot = tmp_path / "report.png"
     profile = tmp_path / "profile"
     profile.mkdir()
