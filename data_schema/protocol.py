@@ -192,10 +192,10 @@ class QuickConfig(BaseModel):
     width: int = Field(default=96, ge=16, multiple_of=2, description="clip width (even)")
     height: int = Field(default=72, ge=16, multiple_of=2, description="clip height (even)")
     samples: int = Field(default=1, ge=1, description="render samples")
-    participants: int = Field(default=4, ge=2, description="experiment-1 participants")
-    female: int = Field(default=2, ge=1, description="of them female")
-    refined_participants: int = Field(default=4, ge=2, description="experiment-2 participants")
-    refined_female: int = Field(default=2, ge=1, description="of them female")
+    participants: int = Field(default=8, ge=3, description="experiment-1 participants")
+    female: int = Field(default=4, ge=1, description="of them female")
+    refined_participants: int = Field(default=8, ge=3, description="experiment-2 participants")
+    refined_female: int = Field(default=4, ge=1, description="of them female")
 
 
 class ProtocolConfig(BaseModel):
