@@ -51,11 +51,10 @@ for name, curve in take.curves.items():
     fc.update()
     frames = spec["frames"][name]
     keys = [k.time for k in curve.keys[1:-1]]
-    out[name] = {
-        "values": [fc.evaluate(f) for f in frames],
-        "left": [(fc.evaluate(t) - fc.evaluate(t - h)) / h for t in keys],
-        "right": [(fc.evaluate(t + h) - fc.evaluate(t)) / h for t in keys],
-    }
+    out[name] = {"values": [fc.evaluate(f) for f in frames]}
+    for tag, hh in (("", h), ("4", h / 4)):
+        out[name]["left" + tag] = [(fc.evaluate(t) - fc.evaluate(t - hh)) / hh for t in keys]
+        out[name]["right" + tag] = [(fc.evaluate(t + hh) - fc.evaluate(t)) / hh for t in keys]
 print("RESULT" + json.dumps(out))
 """
 
@@ -90,8 +89,8 @@ def test_blender_plays_the_stylized_curves_c1(stylized):
     for name, c in out.curves.items():
         got = np.array(res[name]["values"])
         np.testing.assert_allclose(got, c.evaluate(np.array(frames[name])), atol=1e-5, err_msg=name)
-        left, right = np.array(res[name]["left"]), np.array(res[name]["right"])
-        # one-sided differences over h: they differ by about h * curvature where the curve is C1,
-        # and by the slope jump itself where it is not
-        scale = np.maximum(np.abs(left), np.abs(right))
-        assert np.all(np.abs(left - right) <= 0.15 * scale + 2e-3), name
+        # One-sided differences over h differ by about h * curvature where the curve is C1 (so
+        # by a quarter of that over h/4) and by the slope jump itself where it is not.
+        gap = np.abs(np.array(res[name]["left"]) - np.array(res[name]["right"]))
+        gap4 = np.abs(np.array(res[name]["left4"]) - np.array(res[name]["right4"]))
+        assert np.all((gap4 <= 0.4 * gap + 1e-3) | (gap <= 1e-3)), name
