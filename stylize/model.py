@@ -59,7 +59,7 @@ TANGENT_TYPES: tuple[str, ...] = (
 NONWEIGHTED = 1.0 / 3.0
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)  # slots: a dense take holds millions of keys
 class Key:
     """One keyframe.
 
