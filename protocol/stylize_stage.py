@@ -193,67 +193,52 @@ def _plot_channels(mocap: Take, stylized: list[str], n: int = 4) -> list[str]:
     return chosen
 
 
-def run_stylize(ctx: RunContext, work: Path) -> None:
-    c = ctx.config
-    mocap = load_mocap(ctx)
-    check_channels(ctx, mocap)
-    db_files = tuple(str(ctx.resolve(f)) for f in c.database.files)
-    methods = [m for m in METHODS if m in c.study.conditions or f"{m}-refined" in _refined_conditions(c)]
-    for d in ("takes", "reports", "plots"):
-        (work / d).mkdir()
+class _ClipWriter:
+    """Writes each clip's take under ``takes/`` and keeps the index ``takes.json`` lists."""
 
-    jobs, job_keys, kept_of = [], [], {}
+    def __init__(self, work: Path) -> None:
+        self.work = work
+        self.index: list[dict[str, Any]] = []
+
+    def add(self, take: Take, emotion: str, condition: str, example: int, source: str, **extra: Any) -> None:
+        cid = clip_id(emotion, condition, example)
+        _write_take(take, self.work / "takes" / f"{cid}.json")
+        self.index.append(
+            {"clip_id": cid, "condition": condition, "emotion": emotion, "example": example,
+             "take": f"takes/{cid}.json", "source": source, "keys": take.key_count, **extra}
+        )  # fmt: skip
+
+
+Styled = dict[tuple[str, int, str], tuple[Take, dict[str, Any]]]
+
+
+def _stylize_all(ctx: RunContext, mocap: dict[tuple[str, int], Take], methods: list[str],
+                 kept_of: dict[tuple[str, int], list[str]]) -> Styled:  # fmt: skip
+    """Every (mocap take, method) job on the executor; results joined with the mocap's kept channels."""
+    c = ctx.config
+    db_files = tuple(str(ctx.resolve(f)) for f in c.database.files)
+    jobs, keys = [], []
     for (emo, ex), take in sorted(mocap.items()):
-        sty, kept = split_channels(take, c.channels.stylized, c.channels.from_mocap, c.channels.unlisted)
-        kept_of[(emo, ex)] = kept
+        sty = [ch for ch in take.channels if ch not in kept_of[(emo, ex)]]
         for m in methods:
             params = dict(getattr(c.methods, m))
             if c.methods.same_emotion:
                 params.setdefault("emotion", emo)
             jobs.append((take.subset(sty), db_files, m, params, clip_id(emo, "mocap", ex)))
-            job_keys.append((emo, ex, m))
+            keys.append((emo, ex, m))
     results = map_ordered(ctx.executor, stylize_job, jobs, desc="stylize", progress=ctx.progress)
-
-    index: list[dict[str, Any]] = []
-    styled: dict[tuple[str, int, str], tuple[Take, dict[str, Any]]] = {}
-
-    def add(take: Take, emo: str, cond: str, ex: int, source: str, **extra: Any) -> None:
-        cid = clip_id(emo, cond, ex)
-        path = work / "takes" / f"{cid}.json"
-        _write_take(take, path)
-        index.append(
-            {"clip_id": cid, "condition": cond, "emotion": emo, "example": ex,
-             "take": f"takes/{cid}.json", "source": source, "keys": take.key_count, **extra}
-        )  # fmt: skip
-
-    for (emo, ex, m), (result, rep) in zip(job_keys, results, strict=True):
+    styled: Styled = {}
+    for (emo, ex, m), (result, rep) in zip(keys, results, strict=True):
         full = join(result, mocap[(emo, ex)], kept_of[(emo, ex)])
         full.meta.update(emotion=emo, example=ex, condition=m)
         styled[(emo, ex, m)] = (full, rep)
-        _write_json(rep, work / "reports" / f"{clip_id(emo, m, ex)}.json")
-        if m in c.study.conditions:
-            add(
-                full,
-                emo,
-                m,
-                ex,
-                f"stylize.pipeline.stylize(method={m!r})",
-                report=f"reports/{clip_id(emo, m, ex)}.json",
-            )
+    return styled
 
-    for (emo, ex), take in sorted(mocap.items()):
-        if "mocap" in c.study.conditions:
-            add(take, emo, "mocap", ex, str(take.meta.get("source", "")), credit=take.meta.get("credit"))
 
-    if "artist" in c.study.conditions:
-        for s in c.artist:
-            if (s.emotion, s.example) not in mocap:
-                continue
-            art = cut(load_take_source(s, ctx.base), s.start, c.render.seconds)
-            sty, _ = split_channels(art, c.channels.stylized, [], "drop")
-            full = join(art.subset(sty), mocap[(s.emotion, s.example)], kept_of[(s.emotion, s.example)])
-            add(full, s.emotion, "artist", s.example, str(art.meta.get("source", "")))
-
+def _refined(ctx: RunContext, styled: Styled, kept_of: dict[tuple[str, int], list[str]],
+             clips: _ClipWriter) -> list[dict[str, Any]]:  # fmt: skip
+    """The refined takes: refined example k of a method and emotion polishes its k-th best result."""
+    c = ctx.config
     polished = []
     for r in c.study.refined_clips:
         method = r.condition.removesuffix("-refined")
@@ -261,14 +246,12 @@ def run_stylize(ctx: RunContext, work: Path) -> None:
             raise ToonfaceError(
                 f"[study] refined_clips: {r.condition!r} names no method", path=ctx.config_path
             )
-        cands = sorted(
-            (ex for (emo, ex, m) in styled if emo == r.emotion and m == method),
-            key=lambda ex: (
-                (styled[(r.emotion, ex, method)][1]["total"]["rms"], ex)
-                if c.polish.choose == "lowest_rms"
-                else ex
-            ),
-        )
+
+        def rank(ex: int, method: str = method, emotion: str = r.emotion) -> tuple[float, int]:
+            rms = styled[(emotion, ex, method)][1]["total"]["rms"]
+            return (rms, ex) if c.polish.choose == "lowest_rms" else (0.0, ex)
+
+        cands = sorted((ex for (emo, ex, m) in styled if emo == r.emotion and m == method), key=rank)
         if r.example > len(cands):
             raise ToonfaceError(
                 f"[study] refined_clips: {r.condition} {r.emotion} example {r.example}, but only "
@@ -276,40 +259,78 @@ def run_stylize(ctx: RunContext, work: Path) -> None:
                 path=ctx.config_path,
             )
         src_ex = cands[r.example - 1]
+        src_id = clip_id(r.emotion, method, src_ex)
         base_take = styled[(r.emotion, src_ex, method)][0]
         ref = polish_take(base_take, c.polish, keep=kept_of[(r.emotion, src_ex)])
-        ref.meta.update(
-            condition=r.condition, example=r.example, refined_from=clip_id(r.emotion, method, src_ex)
+        ref.meta.update(condition=r.condition, example=r.example, refined_from=src_id)
+        clips.add(
+            ref, r.emotion, r.condition, r.example, f"protocol.polish of {src_id}", polished_from=src_id
         )
-        src_id = clip_id(r.emotion, method, src_ex)
-        add(ref, r.emotion, r.condition, r.example, f"protocol.polish of {src_id}", polished_from=src_id)
         polished.append(
             {"clip_id": clip_id(r.emotion, r.condition, r.example), "from": src_id,
              "keys_before": base_take.key_count, "keys_after": ref.key_count}
         )  # fmt: skip
+    return polished
 
+
+def _figure2(work: Path, mocap: dict[tuple[str, int], Take], styled: Styled, methods: list[str],
+             kept_of: dict[tuple[str, int], list[str]]) -> list[dict[str, Any]]:  # fmt: skip
+    """Per mocap take, its most active stylized channels: mocap and each method (the paper's Figure 2)."""
     from stylize.plot import plot_takes
 
     figures = []
     for (emo, ex), take in sorted(mocap.items()):
-        sty, _ = split_channels(take, c.channels.stylized, c.channels.from_mocap, c.channels.unlisted)
-        chans = _plot_channels(take, sty)
+        chans = _plot_channels(take, [ch for ch in take.channels if ch not in kept_of[(emo, ex)]])
         panel = {"mocap": take.subset(chans)}
         for m in methods:
-            if (emo, ex, m) in styled:
-                panel[m] = styled[(emo, ex, m)][0].subset(
-                    [ch for ch in chans if ch in styled[(emo, ex, m)][0].curves]
-                )
+            panel[m] = styled[(emo, ex, m)][0].subset(chans)
         out = work / "plots" / f"{emo}-{ex}.png"
         with atomic_path(out) as tmp:
             plot_takes(panel, tmp, channels=chans, title=f"{emo} example {ex}: mocap and the three methods")
         figures.append({"emotion": emo, "example": ex, "path": f"plots/{emo}-{ex}.png", "channels": chans})
+    return figures
+
+
+def run_stylize(ctx: RunContext, work: Path) -> None:
+    """The stylize stage (see the module docstring for what it writes)."""
+    c = ctx.config
+    mocap = load_mocap(ctx)
+    check_channels(ctx, mocap)
+    methods = [m for m in METHODS if m in c.study.conditions or f"{m}-refined" in _refined_conditions(c)]
+    for d in ("takes", "reports", "plots"):
+        (work / d).mkdir()
+    kept_of = {
+        key: split_channels(take, c.channels.stylized, c.channels.from_mocap, c.channels.unlisted)[1]
+        for key, take in mocap.items()
+    }
+    styled = _stylize_all(ctx, mocap, methods, kept_of)
+    clips = _ClipWriter(work)
+    for (emo, ex, m), (full, rep) in styled.items():
+        _write_json(rep, work / "reports" / f"{clip_id(emo, m, ex)}.json")
+        if m in c.study.conditions:
+            clips.add(full, emo, m, ex, f"stylize.pipeline.stylize(method={m!r})",
+                      report=f"reports/{clip_id(emo, m, ex)}.json")  # fmt: skip
+    if "mocap" in c.study.conditions:
+        for (emo, ex), take in sorted(mocap.items()):
+            clips.add(
+                take, emo, "mocap", ex, str(take.meta.get("source", "")), credit=take.meta.get("credit")
+            )
+    if "artist" in c.study.conditions:
+        for s in c.artist:
+            if (s.emotion, s.example) not in mocap:
+                continue
+            # the artist's keys on the stylized channels, the mocap's lip sync as in every clip
+            art = cut(load_take_source(s, ctx.base), s.start, c.render.seconds)
+            sty, _ = split_channels(art, c.channels.stylized, [], "drop")
+            full = join(art.subset(sty), mocap[(s.emotion, s.example)], kept_of[(s.emotion, s.example)])
+            clips.add(full, s.emotion, "artist", s.example, str(art.meta.get("source", "")))
+    polished = _refined(ctx, styled, kept_of, clips)
+    figures = _figure2(work, mocap, styled, methods, kept_of)
 
     order = [*c.study.conditions, *_refined_conditions(c)]
-    index.sort(
-        key=lambda r: (c.study.emotions.index(r["emotion"]), order.index(r["condition"]), r["example"])
-    )
-    _write_json({"schema": "toonface.protocol.takes/1", "clips": index, "figures": figures},
+    clips.index.sort(key=lambda r: (c.study.emotions.index(r["emotion"]), order.index(r["condition"]),
+                                    r["example"]))  # fmt: skip
+    _write_json({"schema": "toonface.protocol.takes/1", "clips": clips.index, "figures": figures},
                 work / "takes.json")  # fmt: skip
     _write_json({"schema": "toonface.protocol.polish/1", "params": c.polish.model_dump(mode="json"),
                  "refined": polished}, work / "polish.json")  # fmt: skip
