@@ -31,11 +31,20 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--fail-fast", action="store_true", help="stop a batch at its first failing clip")
     c.add_argument("--keep-frames", action="store_true", help="also keep the PNG frames of each clip")
     c.add_argument("--no-progress", action="store_true", help="no progress bars")
+    c.add_argument(
+        "--engine", choices=("workbench", "cycles", "eevee"), help="override the manifest's engine"
+    )
+    c.add_argument("--width", type=int, help="override the manifest's width (even)")
+    c.add_argument("--height", type=int, help="override the manifest's height (even)")
+    c.add_argument("--samples", type=int, help="override the manifest's samples")
+    c.add_argument("--fps", type=float, help="override the manifest's clip frame rate")
 
     s = sub.add_parser("sheet", help="contact sheet PNG: clips as rows, time as columns")
     s.add_argument("--manifest", required=True, type=Path, help="clip manifest (clips/manifest.json)")
     s.add_argument("--out", required=True, type=Path)
     s.add_argument("--clips", nargs="+", help="clip ids, in row order (default: all)")
+    s.add_argument("--emotion", help="only clips of this emotion")
+    s.add_argument("--example", type=int, help="only clips of this example number")
     s.add_argument("--columns", type=int, default=6)
     s.add_argument("--thumb-width", type=int, default=200)
 
@@ -66,8 +75,11 @@ def _parser() -> argparse.ArgumentParser:
 def _clips(a: argparse.Namespace) -> int:
     from render.clips import render_clips
 
+    over = {
+        k: getattr(a, k) for k in ("engine", "width", "height", "samples", "fps") if getattr(a, k) is not None
+    }
     summary = render_clips(a.manifest, a.out, jobs=a.jobs, progress=not a.no_progress,
-                           fail_fast=a.fail_fast, keep_frames=a.keep_frames)  # fmt: skip
+                           fail_fast=a.fail_fast, keep_frames=a.keep_frames, overrides=over)  # fmt: skip
     for cid, chans in summary.missing.items():
         print(f"toonface: clip {cid!r}: the rig lacks {len(chans)} channel(s): {', '.join(chans)}",
               file=sys.stderr)  # fmt: skip
@@ -103,9 +115,10 @@ def main(argv: list[str] | None = None) -> int:
     if a.command == "clips":
         return _clips(a)
     if a.command == "sheet":
-        from render.sheet import contact_sheet
+        from render.sheet import contact_sheet, sheet_rows_from_manifest
 
-        contact_sheet(a.manifest, a.out, columns=a.columns, clip_ids=a.clips, thumb_width=a.thumb_width)
+        rows = sheet_rows_from_manifest(a.manifest, a.clips, emotion=a.emotion, example=a.example)
+        contact_sheet(None, a.out, columns=a.columns, thumb_width=a.thumb_width, rows=rows)
         print(a.out)
         return 0
     if a.command == "compare":

@@ -19,8 +19,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from pydantic import ValidationError
+
 from data_schema.clips import ClipEntry, ClipManifest
-from data_schema.stimuli import load_stimuli, resolve
+from data_schema.stimuli import RenderOptions, load_stimuli, resolve
 from render.child import run_job
 from render.timing import clip_frame_count
 from stylize.atomic import atomic_write
@@ -104,6 +106,7 @@ def render_clips(
     executor: Any = None,
     fail_fast: bool = False,
     keep_frames: bool = False,
+    overrides: dict[str, Any] | None = None,
 ) -> RenderSummary:
     """Render every clip of the stimulus manifest ``manifest`` into ``out_dir``.
 
@@ -126,6 +129,9 @@ def render_clips(
         Stop a batch at its first failing clip.
     keep_frames : bool
         Also keep each clip's PNG frames in ``out_dir/<clip_id>.frames/``.
+    overrides : dict, optional
+        Replace fields of the manifest's ``render`` block (engine, width,
+        height, samples, fps), validated like the manifest.
 
     Returns
     -------
@@ -137,6 +143,13 @@ def render_clips(
     stim, base = load_stimuli(manifest)
     out_dir = Path(out_dir).resolve()
     _prepare_out(out_dir)
+    if overrides:
+        try:
+            stim.render = RenderOptions.model_validate({**stim.render.model_dump(), **overrides})
+        except ValidationError as exc:
+            err = exc.errors()[0]
+            where = ".".join(str(p) for p in err["loc"])
+            raise ToonfaceError(f"render option {where}: {err['msg']}") from None
     render_opts = stim.render.model_dump()
     specs = []
     for c in stim.clips:

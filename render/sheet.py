@@ -42,13 +42,25 @@ def video_frame(path: str | Path, index: int, fps: float, width: int | None = No
     return Image.open(io.BytesIO(proc.stdout)).convert("RGB")
 
 
-def sheet_rows_from_manifest(manifest: str | Path, clip_ids: list[str] | None = None) -> list[dict]:
-    """Rows (label, path, frames, fps) of a clip manifest, optionally only ``clip_ids`` in that order."""
+def sheet_rows_from_manifest(
+    manifest: str | Path, clip_ids: list[str] | None = None, emotion: str | None = None,
+    example: int | None = None,
+) -> list[dict]:  # fmt: skip
+    """Rows (label, path, frames, fps) of a clip manifest.
+
+    Optionally only ``clip_ids`` (in that order), and only clips of one
+    ``emotion`` and ``example`` (one sentence: its conditions as rows).
+    """
     from data_schema.clips import load_clip_manifest
 
     m, base = load_clip_manifest(manifest)
     clips = {c.clip_id: c for c in m.clips}
-    ids = clip_ids or list(clips)
+    ids = clip_ids or [
+        c.clip_id for c in m.clips
+        if (emotion is None or c.emotion == emotion) and (example is None or c.example == example)
+    ]  # fmt: skip
+    if not ids:
+        raise ToonfaceError(f"no clip of emotion {emotion!r} and example {example!r}", path=manifest)
     rows = []
     for cid in ids:
         if cid not in clips:

@@ -383,3 +383,33 @@ def _child_eval(out: str) -> None:  # runs in a child process: imports bpy
 if __name__ == "__main__":
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     _child_eval(sys.argv[1])
+
+
+def test_cli_overrides_render_with_cycles(rendered: dict) -> None:
+    """`--engine cycles --width/--height/--samples` override the manifest; Cycles renders the head."""
+    from render.cli import main
+    from render.encode import probe
+    from stylize.errors import run_cli
+
+    d = rendered["dir"]
+    doc = json.loads((d / "stimuli.json").read_text())
+    doc["clips"] = [c for c in doc["clips"] if c["clip_id"] == "poses"]
+    (d / "cycles.json").write_text(json.dumps(doc), encoding="utf-8")
+    args = ["clips", "--manifest", str(d / "cycles.json"), "--out", str(d / "cycles"), "--no-progress"]
+    args += ["--engine", "cycles", "--width", "32", "--height", "24", "--samples", "2", "--keep-frames"]
+    assert run_cli(main, args) == 0
+    v = next(s for s in probe(d / "cycles" / "poses.mp4")["streams"] if s["codec_type"] == "video")
+    assert (v["width"], v["height"], int(v["nb_read_frames"])) == (32, 24, len(POSES))
+    frames = _frames(d / "cycles", "poses")
+    assert np.abs(frames[1] - frames[0]).sum() > 0.5  # jawOpen shows in Cycles too
+    assert run_cli(main, [*args[:5], "--width", "33"]) == 2  # odd width: refused before rendering
+
+
+def test_sheet_of_one_sentence(rendered: dict) -> None:
+    from render.sheet import sheet_rows_from_manifest
+    from stylize.errors import ToonfaceError
+
+    rows = sheet_rows_from_manifest(rendered["out"] / "manifest.json", emotion="anger", example=1)
+    assert [r["label"].split("\n")[0] for r in rows] == ["artist", "mocap", "mocap", "mocap"]
+    with pytest.raises(ToonfaceError, match="no clip of emotion 'happiness'"):
+        sheet_rows_from_manifest(rendered["out"] / "manifest.json", emotion="happiness")
