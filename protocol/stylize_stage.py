@@ -157,6 +157,20 @@ def preflight(ctx: RunContext) -> None:
     for f in c.database.files:
         if not ctx.resolve(f).is_file():
             raise ToonfaceError(f"[database] files: {f} not found", path=ctx.config_path)
+    for r in c.study.refined_clips:
+        method = r.condition.removesuffix("-refined")
+        if method not in METHODS or method == r.condition:
+            raise ToonfaceError(
+                f"[study] refined_clips: {r.condition!r} is not <method>-refined (e.g. distance-refined, "
+                "hmm-refined)",
+                path=ctx.config_path,
+            )
+        if r.example > c.study.examples:
+            raise ToonfaceError(
+                f"[study] refined_clips: {r.condition} {r.emotion} example {r.example}, but there are "
+                f"{c.study.examples} {method} results of each emotion to polish",
+                path=ctx.config_path,
+            )
     check_channels(ctx, load_mocap(ctx))
 
 
