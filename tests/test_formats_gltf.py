@@ -134,7 +134,9 @@ def test_robot_expressive_morph_targets_and_nodes(external):
 
 def test_vrma_loads(external):
     tk = read_take(external / VRMA)
-    assert len(tk.channels) == 11 and "happy.translation.y" in tk.channels  # VRM expressions are nodes
+    assert len(tk.channels) == 9 and "happy" in tk.channels and "hips.translation.y" not in tk.channels
+    # the expression peaks at 1.5 s (frame 36 at 24 fps) and is 0 at every other key
+    assert tk["happy"].evaluate(36.0) == pytest.approx(1.0) and tk["happy"].values.sum() == pytest.approx(1.0)
     q = np.array([tk[f"rightUpperArm.rotation.{c}"].values for c in "xyzw"])
     np.testing.assert_allclose(np.linalg.norm(q, axis=0), 1.0, atol=1e-5)
 

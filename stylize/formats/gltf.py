@@ -8,7 +8,10 @@ Channels
       node's name (``node<i>`` if it has none);
     * morph-target weights: one channel per target, named by the mesh's
       ``extras.targetNames`` when present (``<node>.weights[<k>]`` otherwise),
-      prefixed with ``<node>.`` when the animation drives more than one mesh.
+      prefixed with ``<node>.`` when the animation drives more than one mesh;
+    * VRM animation (``.vrma``) expressions: one channel per expression,
+      named by it (``happy``), from its node's translation x as
+      ``VRMC_vrm_animation`` defines.
 
 Time
     glTF times are seconds; toonface keys are frames at ``take.fps``.  A
@@ -160,6 +163,19 @@ def _target_names(gltf: pygltflib.GLTF2, node: int) -> list[str] | None:
     return None
 
 
+def _vrma_expressions(gltf: pygltflib.GLTF2) -> dict[int, str]:
+    """Node index -> expression name from a VRM animation's ``VRMC_vrm_animation`` extension."""
+    ext = (gltf.extensions or {}).get("VRMC_vrm_animation")
+    exprs = ext.get("expressions") if isinstance(ext, dict) else None
+    out: dict[int, str] = {}
+    for group in ("preset", "custom"):
+        table = exprs.get(group) if isinstance(exprs, dict) else None
+        for name, spec in (table or {}).items() if isinstance(table, dict) else ():
+            if isinstance(spec, dict) and isinstance(spec.get("node"), int):
+                out[spec["node"]] = str(name)
+    return out
+
+
 def _morph_count(gltf: pygltflib.GLTF2, node: int) -> int | None:
     mesh_i = gltf.nodes[node].mesh
     if mesh_i is None or not 0 <= mesh_i < len(gltf.meshes):
@@ -272,6 +288,7 @@ def read_gltf(
         ok = isinstance(rec, (int, float)) and not isinstance(rec, bool) and math.isfinite(rec) and rec > 0
         fps = float(rec) if ok else _infer_fps(np.concatenate(all_times) if all_times else np.zeros(1))
     weight_nodes = {r[2] for r in raw if r[1] == "weights"}
+    expressions = _vrma_expressions(gltf)
     curves: dict[str, Curve] = {}
     channels: dict[str, dict[str, Any]] = {}
     for node_name, tpath, node, times, out, interp in raw:
@@ -282,12 +299,16 @@ def read_gltf(
             ]
             if len(weight_nodes) > 1 or not targets:
                 labels = [f"{node_name}.{lab}" for lab in labels]
+        elif tpath == "translation" and node in expressions:
+            labels = [expressions[node], None, None]  # VRMA: an expression's weight is its node's x
         else:
             labels = [f"{node_name}.{tpath}.{c}" for c in TRS_COMPONENTS[tpath]]
         frames = times * fps
         snapped = np.round(frames)
         frames = np.where(np.abs(frames - snapped) < 1e-4, snapped, frames)
         for k, label in enumerate(labels):
+            if label is None:
+                continue
             if label in curves:
                 raise ToonfaceError(f"channel {label!r} is animated twice", path=path)
             curves[label] = _curve(label, frames, out, k, interp, fps)
