@@ -106,3 +106,15 @@ def test_console_script_exit_status(tmp_path):
         capture_output=True, text=True, timeout=60,
     )  # fmt: skip
     assert r.returncode == 2 and r.stderr.strip().endswith("file not found") and r.stderr.count("\n") == 1
+
+
+def test_stylize_is_handed_to_the_pipeline(monkeypatch, capsys):
+    import types
+
+    seen = []
+    fake = types.ModuleType("stylize.pipeline")
+    fake.main_stylize = lambda argv: seen.append(argv) or 0
+    monkeypatch.setitem(sys.modules, "stylize.pipeline", fake)
+    monkeypatch.setattr("stylize.pipeline", fake, raising=False)
+    assert run(["stylize", "--take", "t.csv", "--out", "o.json"], capsys)[0] == 0
+    assert seen == [["--take", "t.csv", "--out", "o.json"]]
