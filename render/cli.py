@@ -49,11 +49,13 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--thumb-width", type=int, default=200)
 
     m = sub.add_parser("compare", help="side-by-side MP4 of several clips of one sentence")
-    m.add_argument("videos", nargs="*", type=Path, help="MP4 clips")
+    m.add_argument("videos", nargs="*", type=Path, help="MP4 clips, or takes (rendered first on --rig)")
     m.add_argument("--manifest", type=Path, help="clip manifest to take --clips from")
     m.add_argument("--clips", nargs="+", help="clip ids from --manifest")
     m.add_argument("--labels", nargs="+")
     m.add_argument("--height", type=int, default=360)
+    m.add_argument("--rig", default="toonface-head", help="rig for takes given instead of MP4s")
+    m.add_argument("--audio", type=Path, help="WAV to play with the first take")
     m.add_argument("--out", required=True, type=Path)
 
     e = sub.add_parser("export-blend", help="write a take onto a rig and save a .blend for polishing")
@@ -101,7 +103,14 @@ def _compare(a: argparse.Namespace) -> int:
         rows = sheet_rows_from_manifest(a.manifest, a.clips)
         videos += [r["path"] for r in rows]
         labels = labels or [r["label"].replace("\n", " ") for r in rows]
-    compare_videos(videos, a.out, labels, a.height)
+    if videos and all(v.suffix.lower() != ".mp4" for v in videos):
+        from render.compare import compare_takes
+
+        h = a.height // 2 * 2
+        compare_takes(videos, a.out, labels, a.rig, width=h * 4 // 3 // 2 * 2, height=h, audio=a.audio,
+                      progress=True)  # fmt: skip
+    else:
+        compare_videos(videos, a.out, labels, a.height)
     print(a.out)
     return 0
 

@@ -66,3 +66,45 @@ def compare_videos(videos: list[str | Path], out: str | Path, labels: list[str] 
             raise ToonfaceError(f"ffmpeg could not stack the clips: {msg}", path=out)
     readable(out)
     return out
+
+
+def compare_takes(
+    takes: list[str | Path],
+    out: str | Path,
+    labels: list[str] | None = None,
+    rig: str = "toonface-head",
+    width: int = 320,
+    height: int = 240,
+    audio: str | Path | None = None,
+    jobs: int = 2,
+    progress: bool = False,
+) -> Path:
+    """Render ``takes`` on one rig (same camera, light, size) and stack them side by side.
+
+    For checking stimuli before the clips of a study exist; ``audio`` (a WAV)
+    goes with the first take.
+    """
+    import json
+    import tempfile
+
+    from render.clips import render_clips
+
+    labels = list(labels or [Path(t).stem for t in takes])
+    with tempfile.TemporaryDirectory(prefix="toonface-compare-") as tmp:
+        clips = []
+        for i, t in enumerate(takes):
+            clips.append({"clip_id": f"c{i}", "take": str(Path(t).resolve()), "condition": labels[i],
+                          "emotion": "compare", "example": 1, "rig": rig,
+                          "audio": str(Path(audio).resolve()) if (audio and i == 0) else None})  # fmt: skip
+        manifest = {
+            "schema": "toonface.stimuli/1",
+            "render": {"width": width, "height": height},
+            "clips": clips,
+        }
+        stim = Path(tmp) / "stimuli.json"
+        stim.write_text(json.dumps(manifest), encoding="utf-8")
+        summary = render_clips(stim, Path(tmp) / "clips", jobs=jobs, progress=progress)
+        if summary.failed:
+            raise ToonfaceError(f"compare: {summary.failed[0].error}")
+        videos = [Path(tmp) / "clips" / f"c{i}.mp4" for i in range(len(takes))]
+        return compare_videos(videos, out, labels, height)

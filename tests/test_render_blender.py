@@ -413,3 +413,18 @@ def test_sheet_of_one_sentence(rendered: dict) -> None:
     assert [r["label"].split("\n")[0] for r in rows] == ["artist", "mocap", "mocap", "mocap"]
     with pytest.raises(ToonfaceError, match="no clip of emotion 'happiness'"):
         sheet_rows_from_manifest(rendered["out"] / "manifest.json", emotion="happiness")
+
+
+def test_compare_renders_takes_side_by_side(rendered: dict) -> None:
+    from render.cli import main
+    from render.encode import probe
+    from stylize.errors import run_cli
+
+    d = rendered["dir"]
+    out = d / "cmp-takes.mp4"
+    args = ["compare", str(d / "poses.json"), str(d / "mocap12.json"), "--labels", "artist", "mocap"]
+    assert run_cli(main, [*args, "--height", "32", "--audio", str(d / "tone.wav"), "--out", str(out)]) == 0
+    streams = probe(out)["streams"]
+    v = next(s for s in streams if s["codec_type"] == "video")
+    assert (v["width"], v["height"]) == (84, 32)  # two 42x32 clips (4:3, even)
+    assert any(s["codec_type"] == "audio" for s in streams)
