@@ -59,7 +59,7 @@ from numpy.typing import NDArray
 from stylize.errors import ToonfaceError
 from stylize.matchers import Match, MotionCurve
 from stylize.model import NONWEIGHTED, Curve, Key
-from stylize.segmentation import sample_curve
+from stylize.segmentation import curve_table
 
 
 def hermite(
@@ -80,6 +80,12 @@ def hermite(
         + (3 * u2 - 2 * u) * length * s1
     ) / length
     return h, dh
+
+
+def _quick_samples(keys: list[Key], frames: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The keys' curve at ``frames`` from a table of 8 points per frame (for fitting and checks only)."""
+    x, y = curve_table(Curve("w", keys), 8.0)
+    return np.interp(frames, x, y)
 
 
 def _time_mapped(match: Match, t0: float) -> list[Key]:
@@ -117,7 +123,7 @@ def warp_segment(
     s, e = match.start, match.end
     target = motion.smooth
     if amplitude == "fit":
-        w = sample_curve(Curve(motion.name, keys), t0 + np.arange(s, e + 1.0))
+        w = _quick_samples(keys, t0 + np.arange(s, e + 1.0))
         var = float(np.var(w))
         g = 1.0
         if var > 1e-12 * max(motion.range, 1e-12) ** 2:
@@ -276,7 +282,7 @@ def assemble(
         if blend:
             keys = within_bounds(keys, 0.0, 1.0)
         if reject is not None:
-            w = sample_curve(Curve(motion.name, keys), motion.start + np.arange(m.start, m.end + 1.0))
+            w = _quick_samples(keys, motion.start + np.arange(m.start, m.end + 1.0))
             rms = float(np.sqrt(np.mean((w - motion.smooth[m.start : m.end + 1]) ** 2)))
             if rms > reject * motion.range:
                 continue
