@@ -5,6 +5,8 @@ from __future__ import annotations
 import re
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from stylize.errors import ToonfaceError
 from stylize.formats import read_take
@@ -112,3 +114,28 @@ def test_bad_fbx_names_what_is_wrong(external, tmp_path, edit, what):
     with pytest.raises(ToonfaceError, match=r"bad\.fbx") as e:
         read_take(p)
     assert what in str(e.value)
+
+
+def fuzz_source(tmp_path):
+    from tests.conftest import EXTERNAL
+
+    path = EXTERNAL / UFBX / "maya_interpolation_modes_7500_ascii.fbx"
+    if not path.is_file():
+        pytest.skip("real data folder not present")
+    return path.read_bytes()
+
+
+FUZZ_SUFFIX = ".fbx"
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(cut=st.integers(min_value=0, max_value=20000), junk=st.binary(max_size=12), at=st.integers(0, 20000))
+def test_fuzzed_file_raises_only_toonface_error(tmp_path, cut, junk, at):
+    data = fuzz_source(tmp_path)
+    data = data[:at] + junk + data[at + len(junk) :]
+    p = tmp_path / f"f{FUZZ_SUFFIX}"
+    p.write_bytes(data[: max(cut, len(data) // 3)] if cut % 2 else data)
+    try:
+        read_take(p)
+    except ToonfaceError:
+        pass

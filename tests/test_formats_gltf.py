@@ -8,6 +8,8 @@ import struct
 import numpy as np
 import pygltflib
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from stylize.errors import ToonfaceError
 from stylize.formats import read_take, write_take
@@ -212,3 +214,23 @@ def test_baked_linear_export(tmp_path):
     for name in take.channels:
         np.testing.assert_allclose(plain[name].evaluate(t), take[name].evaluate(t), atol=1e-6)
     assert read_take(p)[take.channels[0]].keys == take[take.channels[0]].keys  # extras still exact
+
+
+def fuzz_source(tmp_path):
+    return write_take(_hermite_take(), tmp_path / "src.glb").read_bytes()
+
+
+FUZZ_SUFFIX = ".glb"
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(cut=st.integers(min_value=0, max_value=20000), junk=st.binary(max_size=12), at=st.integers(0, 20000))
+def test_fuzzed_file_raises_only_toonface_error(tmp_path, cut, junk, at):
+    data = fuzz_source(tmp_path)
+    data = data[:at] + junk + data[at + len(junk) :]
+    p = tmp_path / f"f{FUZZ_SUFFIX}"
+    p.write_bytes(data[: max(cut, len(data) // 3)] if cut % 2 else data)
+    try:
+        read_take(p)
+    except ToonfaceError:
+        pass

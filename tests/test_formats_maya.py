@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from stylize.errors import ToonfaceError
 from stylize.formats import read_take, write_take
@@ -187,3 +189,23 @@ def test_tangent_angle_unit_of_a_curve(tmp_path):
     )
     p.write_text(p.read_text().replace("  weighted 0;", "  weighted 0;\n  tangentAngleUnit rad;"))
     assert read_take(p)["jawOpen"].keys[0].out_slope == pytest.approx(1 / 24)
+
+
+def fuzz_source(tmp_path):
+    return write_take(rich_take(), tmp_path / "src.anim").read_bytes()
+
+
+FUZZ_SUFFIX = ".anim"
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(cut=st.integers(min_value=0, max_value=20000), junk=st.binary(max_size=12), at=st.integers(0, 20000))
+def test_fuzzed_file_raises_only_toonface_error(tmp_path, cut, junk, at):
+    data = fuzz_source(tmp_path)
+    data = data[:at] + junk + data[at + len(junk) :]
+    p = tmp_path / f"f{FUZZ_SUFFIX}"
+    p.write_bytes(data[: max(cut, len(data) // 3)] if cut % 2 else data)
+    try:
+        read_take(p)
+    except ToonfaceError:
+        pass
