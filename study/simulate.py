@@ -3,8 +3,10 @@
 Each simulated session is ``python -m study run --simulate ...``: the same
 window, player and response store as a real participant's, with the keys
 pressed by :class:`study.experiment.SimulatedParticipant` (ratings from the
-rating model, :mod:`study.ratings`).  Without a display the children run
-under ``xvfb-run``.
+rating model, :mod:`study.ratings`).  Without a display, one Xvfb server is
+started for all the children (``Xvfb -displayfd``: it picks a free display
+itself, so parallel sessions cannot race for one as ``xvfb-run -a`` can) and
+stopped at the end.
 
 Experiment 1: participants ``<prefix>01 ..``, ``female`` of them female
 (chosen by the seed), ages uniform in ``age_range``, groups alternating 1, 2
@@ -16,10 +18,12 @@ and their session is number 2.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import subprocess
 import sys
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,7 +34,37 @@ from study.design import Experiment, Schedule, check_participant_id, expected_an
 from study.store import response_path
 from stylize.errors import ToonfaceError
 
-XVFB_ARGS = ["xvfb-run", "-a", "-s", "-screen 0 1024x768x24"]
+XVFB_SCREEN = "1024x768x24"
+
+
+@contextlib.contextmanager
+def virtual_display() -> Iterator[dict[str, str]]:
+    """The environment for child sessions: as it is with a display, else with a private Xvfb."""
+    env = dict(os.environ)
+    if env.get("DISPLAY"):
+        yield env
+        return
+    if not shutil.which("Xvfb"):
+        raise ToonfaceError("no display and no Xvfb: simulated sessions need one (apt-get install xvfb)")
+    server = subprocess.Popen(
+        ["Xvfb", "-displayfd", "1", "-screen", "0", XVFB_SCREEN, "-nolisten", "tcp"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+    )
+    try:
+        number = server.stdout.readline().strip()
+        if not number.isdigit():
+            raise ToonfaceError("Xvfb did not start (no display number)")
+        env["DISPLAY"] = f":{number}"
+        yield env
+    finally:
+        server.terminate()
+        try:
+            server.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            server.kill()
+            server.wait()
 
 
 @dataclass(frozen=True)
@@ -152,8 +186,6 @@ def _child_command(
         cmd += ["--model", str(model)]
     if resume:
         cmd += ["--resume"]
-    if not os.environ.get("DISPLAY") and shutil.which("xvfb-run"):
-        cmd = XVFB_ARGS + cmd
     return cmd
 
 
@@ -223,7 +255,7 @@ def simulate_participants(
         cmd = _child_command(
             protocol, clips, out, person, experiment, model and Path(model), resume, window_size
         )
-        proc = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        proc = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
         if proc.returncode != 0:
             lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
             err = [ln for ln in lines if "error" in ln.lower()] or lines
@@ -234,7 +266,7 @@ def simulate_participants(
         )
         return None
 
-    with ThreadPoolExecutor(max_workers=jobs) as pool:
+    with virtual_display() as env, ThreadPoolExecutor(max_workers=jobs) as pool:
         failures = [f for f in pool.map(run, people, paths) if f]
     if failures:
         raise ToonfaceError(f"{len(failures)} simulated session(s) failed; first: {failures[0]}")

@@ -37,9 +37,9 @@ def setup(tmp_path_factory):
     return root, protocol, manifest
 
 
-def study(*args: str, check: bool = True) -> subprocess.CompletedProcess:
+def study(*args: str, check: bool = True, env: dict | None = None) -> subprocess.CompletedProcess:
     proc = subprocess.run(
-        [sys.executable, "-m", "study", *args], cwd=REPO, capture_output=True, text=True, timeout=120
+        [sys.executable, "-m", "study", *args], cwd=REPO, capture_output=True, text=True, timeout=120, env=env
     )
     if check and proc.returncode != 0:
         raise AssertionError(proc.stderr[-2000:])
@@ -197,8 +197,10 @@ def test_simulate_both_experiments_in_parallel(setup):
     assert sorted(sessions) == ["S01", "S02"]
     assert sorted(int(df.group[0]) for df in sessions.values()) == [1, 2]
     assert sorted(df.sex[0] for df in sessions.values()) == ["female", "male"]
-    # refined: the protocol asks for 1 participant, 0 female, drawn from experiment 1
-    study("simulate", *common, "--experiment", "refined")
+    # refined: the protocol asks for 1 participant, 0 female, drawn from experiment 1;
+    # run without a display: simulate starts (and stops) its own Xvfb
+    headless = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+    study("simulate", *common, "--experiment", "refined", env=headless)
     refined = list((out / "data").glob("*_session-2_data.csv"))
     assert len(refined) == 1
     df = read_responses(refined[0])
