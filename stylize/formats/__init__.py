@@ -5,7 +5,7 @@ extension           read      write  module
 ==================  ========  =====  ==========================================
 ``.json``           yes       yes    :mod:`.canonical` (or :mod:`.lottie`, by content)
 ``.csv``            yes       no     :mod:`.livelink` (Live Link Face / ARKit)
-``.anim``           yes       yes    :mod:`.maya` (Maya animImportExport 1.1)
+``.anim``           yes       yes    :mod:`.maya`, :mod:`.maya_write` (Maya animImportExport 1.1)
 ``.gltf``/``.glb``  yes       yes    :mod:`.gltf`, :mod:`.gltf_write` (glTF 2.0 animation)
 ``.vrma``           yes       yes    as ``.glb`` (VRM animation)
 ``.fbx``            yes       no     :mod:`.fbx` (FBX ASCII animation curves)
@@ -39,7 +39,7 @@ _READERS: dict[str, tuple[str, str]] = {
 }
 _WRITERS: dict[str, tuple[str, str]] = {
     ".json": ("stylize.formats.canonical", "write_canonical"),
-    ".anim": ("stylize.formats.maya", "write_anim"),
+    ".anim": ("stylize.formats.maya_write", "write_anim"),
     ".gltf": ("stylize.formats.gltf_write", "write_gltf"),
     ".glb": ("stylize.formats.gltf_write", "write_gltf"),
 }
