@@ -46,6 +46,7 @@ Writing
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -115,10 +116,12 @@ def _load(path: Path) -> pygltflib.GLTF2:
     except OSError as exc:
         raise ToonfaceError(f"cannot read: {exc.strerror or exc}", path=path) from None
     try:
-        if head == b"glTF":
-            gltf = pygltflib.GLTF2().load_binary(str(path))
-        else:
-            gltf = pygltflib.GLTF2().load_json(str(path))
+        with warnings.catch_warnings():  # pygltflib warns about damage it then fails on, or ignores
+            warnings.simplefilter("ignore")
+            if head == b"glTF":
+                gltf = pygltflib.GLTF2().load_binary(str(path))
+            else:
+                gltf = pygltflib.GLTF2().load_json(str(path))
     except Exception as exc:  # pygltflib raises anything from struct.error to KeyError
         raise ToonfaceError(f"not a readable glTF file ({type(exc).__name__}: {exc})", path=path) from None
     if gltf is None:
