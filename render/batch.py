@@ -77,6 +77,9 @@ def read_blend_take(path: str | Path, action_name: str | None = None) -> Take:
             last = exc
             continue
         take.meta["source"] = str(path)
+        # the .blend's scene came along (for its fps) with its objects: drop it all, so
+        # that the rig built next gets its own names (ToonHead, not ToonHead.001)
+        S.reset_scene()
         return take
     raise ToonfaceError(f"no action with face channels ({last})", path=path)
 
@@ -94,8 +97,8 @@ def read_any_take(path: str | Path) -> Take:
 
 def setup(spec: dict[str, Any], settings: S.RenderSettings) -> tuple[Take, Rig, dict[str, Any]]:
     """Fresh scene, take, rig, action, camera: everything but the frames."""
+    take = read_any_take(spec["take"])  # a .blend take is loaded and dropped again
     scene = S.reset_scene()
-    take = read_any_take(spec["take"])
     rig = load_rig(spec.get("rig") or "toonface-head")
     S.configure(scene, settings)
     name = f"toonface:{spec.get('clip_id', 'take')}"

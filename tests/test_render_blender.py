@@ -96,6 +96,11 @@ def rendered(tmp_path_factory: pytest.TempPathFactory, external: Path) -> dict:
             clip("bad-take", "broken.json"),
         ],
     }
+    # the refined workflow: the take handed to an animator as a .blend comes back as a condition
+    from render.blendio import export_blend
+
+    export_blend(d / "poses.json", "toonface-head", d / "poses-polished.blend")
+    manifest["clips"].insert(1, clip("refined-blend", "poses-polished.blend", condition="hmm-refined"))
     (d / "stimuli.json").write_text(json.dumps(manifest), encoding="utf-8")
     summary = render_clips(d / "stimuli.json", d / "clips", jobs=2, progress=False, keep_frames=True)
     return {"dir": d, "out": d / "clips", "summary": summary}
@@ -116,7 +121,13 @@ def _mass(diff: np.ndarray, region: str) -> float:
 
 def test_good_clips_render_and_bad_ones_fail_naming_the_clip(rendered: dict) -> None:
     s = rendered["summary"]
-    assert [c["clip_id"] for c in s.clips] == ["poses", "mocap-audio", "livelink-rig", "robot-rig"]
+    assert [c["clip_id"] for c in s.clips] == [
+        "poses",
+        "refined-blend",
+        "mocap-audio",
+        "livelink-rig",
+        "robot-rig",
+    ]
     errors = {f.clip_id: f.error for f in s.failed}
     assert set(errors) == {"no-rig", "corrupt-rig", "no-wav", "bad-take"}
     assert "rig file does not exist" in errors["no-rig"] and "missing.blend" in errors["no-rig"]
@@ -195,6 +206,13 @@ def test_each_control_changes_the_image_where_it_should(rendered: dict) -> None:
     assert min(_mass(d, "left_eye"), _mass(d, "right_eye"), _mass(d, "mouth")) > 1.0
     d = diff["squashStretch"]  # stretch: the top of the head rises
     assert _mass(d, "head_top") > 2.0
+
+
+def test_a_take_read_back_from_a_blend_renders_the_same_pictures(rendered: dict) -> None:
+    a, b = _frames(rendered["out"], "poses"), _frames(rendered["out"], "refined-blend")
+    assert len(a) == len(b) == len(POSES)
+    for fa, fb in zip(a, b, strict=True):
+        np.testing.assert_array_equal(fa, fb)
 
 
 def test_user_rigs_drive_their_shape_keys(rendered: dict) -> None:
@@ -410,7 +428,7 @@ def test_sheet_of_one_sentence(rendered: dict) -> None:
     from stylize.errors import ToonfaceError
 
     rows = sheet_rows_from_manifest(rendered["out"] / "manifest.json", emotion="anger", example=1)
-    assert [r["label"].split("\n")[0] for r in rows] == ["artist", "mocap", "mocap", "mocap"]
+    assert [r["label"].split("\n")[0] for r in rows] == ["artist", "hmm-refined", "mocap", "mocap", "mocap"]
     with pytest.raises(ToonfaceError, match="no clip of emotion 'happiness'"):
         sheet_rows_from_manifest(rendered["out"] / "manifest.json", emotion="happiness")
 
