@@ -17,6 +17,24 @@ from typing import IO
 from stylize.errors import ToonfaceError
 
 
+def _umask() -> int:
+    try:  # Linux reports it without changing it (os.umask would, for every thread)
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _default_mode(path: str | Path) -> None:
+    """Give the finished file the permissions a plain ``open()`` would (mkstemp makes it 0600)."""
+    os.chmod(path, 0o666 & ~_umask())
+
+
 @contextlib.contextmanager
 def atomic_write(path: str | Path, mode: str = "w", encoding: str | None = "utf-8") -> Iterator[IO]:
     """Open a temporary sibling of ``path``; rename it onto ``path`` on success."""
@@ -32,6 +50,7 @@ def atomic_write(path: str | Path, mode: str = "w", encoding: str | None = "utf-
             yield fh
             fh.flush()
             os.fsync(fh.fileno())
+        _default_mode(tmp)
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -57,6 +76,8 @@ def atomic_path(path: str | Path) -> contextlib.AbstractContextManager[Path]:
         tmp_path = Path(tmp)
         try:
             yield tmp_path
+            if tmp_path.exists():
+                _default_mode(tmp_path)
             os.replace(tmp_path, dest)
         except BaseException:
             with contextlib.suppress(FileNotFoundError):

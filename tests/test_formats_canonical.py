@@ -129,3 +129,13 @@ def test_fuzzed_bytes_raise_only_toonface_error(tmp_path, cut, junk):
         read_take(p)
     except ToonfaceError:
         pass
+
+
+def test_written_file_has_ordinary_permissions(tmp_path):
+    import os
+    import stat
+
+    mask = os.umask(0o022)
+    os.umask(mask)
+    out = write_take(rich_take(), tmp_path / "p.json")
+    assert stat.S_IMODE(out.stat().st_mode) == 0o666 & ~mask  # not mkstemp's 0600
