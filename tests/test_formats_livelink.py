@@ -49,6 +49,12 @@ def test_real_take_loads_with_its_dropped_frame_filled(external):
     assert tk.duration == pytest.approx((len(v) - 1) / 60)
 
 
+def test_the_real_gap_is_a_timecode_label_skip(external):
+    # the rows around frame 218 are stamped ...:44.999 then ...:46.000: one sample apart in time
+    tk = read_livelink(external / TAKE, subframes=True)
+    assert tk.filled_frames == 0 and len(tk["jawOpen"]) == 328 and tk.meta["merged_frames"] == 0
+
+
 def test_gaps_are_filled_linearly_and_counted(tmp_path):
     rng = np.random.default_rng(1)
     frames = [0, 1, 2, 5, 6, 58, 59, 60, 61, 62, 63]

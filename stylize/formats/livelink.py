@@ -83,7 +83,7 @@ def _infer_fps(max_frame_field: int) -> int:
     return max_frame_field + 1
 
 
-def read_livelink(path: str | Path, fps: float | None = None) -> Take:
+def read_livelink(path: str | Path, fps: float | None = None, subframes: bool = False) -> Take:
     """Read a Live Link Face CSV take onto a uniform frame grid.
 
     Parameters
@@ -92,6 +92,13 @@ def read_livelink(path: str | Path, fps: float | None = None) -> Take:
         The CSV file.
     fps : float, optional
         The timecode rate; inferred from the ``FF`` field when omitted.
+    subframes : bool
+        Place each row on the frame nearest to its full timecode ``FF.fff``
+        instead of on ``FF``.  The phone's clock drifts against the
+        timecode's, so a row stamped ``44.999`` is really frame 45: with
+        ``subframes=True`` the real take has no gap (its "dropped" frame 218
+        is such a label skip); the default follows the timecode's frame
+        labels, as timecode-based tools do.
 
     Returns
     -------
@@ -185,6 +192,9 @@ def read_livelink(path: str | Path, fps: float | None = None) -> Take:
     day = 24 * 3600 * rate
     label = np.array([((h * 60 + mi) * 60 + s) * rate + f for h, mi, s, f, _ in stamps], dtype=float)
     sub = np.array([st[4] for st in stamps])
+    if subframes:
+        label = np.floor(label + sub + 0.5)
+        sub = np.arange(sub.size, dtype=float)  # two rows rounding onto one frame merge, in file order
     # A recording may run through midnight; the timecode then wraps to 00:00:00:00.
     wraps = np.concatenate([[0.0], np.cumsum(np.diff(label) < -day / 2)])
     label = label + wraps * day
@@ -218,5 +228,6 @@ def read_livelink(path: str | Path, fps: float | None = None) -> Take:
         "filled_frames": int(filled.size),
         "filled_at": [int(x) for x in filled[:1000]],
         "merged_frames": merged,
+        "time_base": "subframe" if subframes else "timecode frame",
     }
     return Take(curves, fps=float(rate), rig="arkit", meta=meta)
