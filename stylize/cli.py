@@ -50,6 +50,10 @@ def _read(path: str, args: argparse.Namespace) -> Take:
         if ext not in (".csv", ".gltf", ".glb", ".vrma"):
             raise ToonfaceError("--fps applies to Live Link CSV and glTF files only", path=p)
         kw["fps"] = args.fps
+    if args.subframes:
+        if ext != ".csv":
+            raise ToonfaceError("--subframes applies to Live Link CSV files only", path=p)
+        kw["subframes"] = True
     return read_take(p, **kw)
 
 
