@@ -34,6 +34,9 @@ def _reader_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--fps", type=float, help="Live Link CSV / glTF: frame rate of the keys (default: inferred)"
     )
+    p.add_argument(
+        "--subframes", action="store_true", help="Live Link CSV: place rows by their full timecode FF.fff"
+    )
 
 
 def _read(path: str, args: argparse.Namespace) -> Take:
