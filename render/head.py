@@ -307,7 +307,7 @@ def _build_eyes(root: bpy.types.Object, head: bpy.types.Object, coll: bpy.types.
                "radians(-48) + radians(100)*eyeBlink - radians(20)*eyeWide + radians(12)*eyeSquint",
                {n: v[n] for n in ("eyeBlink", "eyeWide", "eyeSquint")})  # fmt: skip
         drive(low, "rotation_euler", 0,
-               "radians(64) - radians(32)*eyeSquint - radians(22)*cheekSquint - radians(12)*eyeBlink",
+               "radians(78) - radians(40)*eyeSquint - radians(28)*cheekSquint - radians(20)*eyeBlink",
                {n: v[n] for n in ("eyeSquint", "cheekSquint", "eyeBlink")})  # fmt: skip
         socket.parent = root
         socket.matrix_parent_inverse = root.matrix_world.inverted()
