@@ -53,26 +53,49 @@ def merge_crowded(keys: Sequence[Key], min_gap: float) -> list[Key]:
     return out
 
 
-def _removal_error(curve: Curve, i: int) -> float:
-    """Max change of the curve over the span keys i-1..i+1 when key i is removed."""
-    keys = curve.keys
-    t0, t1 = keys[i - 1].time, keys[i + 1].time
-    frames = np.linspace(t0, t1, max(8, int(np.ceil(t1 - t0)) * 2 + 1))
-    before = curve.evaluate(frames)
-    after = Curve(curve.name, keys[:i] + keys[i + 1 :]).evaluate(frames)
-    return float(np.max(np.abs(after - before)))
+def removal_errors(keys: Sequence[Key]) -> np.ndarray:
+    """For each interior key, the max change of the curve over its span if it alone were removed.
+
+    A segment depends only on its two keys, so removing every odd (or every
+    even) interior key at once gives, on each span ``i-1 .. i+1``, exactly the
+    curve without key ``i``: three evaluations measure every candidate.
+    Entry 0 and the last entry (the end keys, never removed) are ``inf``.
+    """
+    n = len(keys)
+    err = np.full(n, np.inf)
+    if n < 3:
+        return err
+    t = np.array([k.time for k in keys])
+    spans = [np.linspace(t[i - 1], t[i + 1], max(8, int(np.ceil(t[i + 1] - t[i - 1])) * 2 + 1))
+             for i in range(1, n - 1)]  # fmt: skip
+    frames = np.concatenate(spans)
+    owner = np.repeat(np.arange(1, n - 1), [len(f) for f in spans])
+    before = Curve("c", list(keys)).evaluate(frames)
+    after = np.empty_like(before)
+    for parity in (1, 0):
+        drop = {i for i in range(1, n - 1) if i % 2 == parity}
+        mask = owner % 2 == parity
+        after[mask] = Curve("c", [k for i, k in enumerate(keys) if i not in drop]).evaluate(frames[mask])
+    err[1:-1] = 0.0
+    np.maximum.at(err, owner, np.abs(after - before))
+    return err
 
 
 def simplify(curve: Curve, tolerance: float) -> Curve:
-    """Greedy key removal while the curve changes by less than ``tolerance`` (step 2)."""
-    cur = curve.copy()
-    while len(cur.keys) > 2 and tolerance > 0:
-        errors = [_removal_error(cur, i) for i in range(1, len(cur.keys) - 1)]
+    """Greedy key removal while the curve changes by less than ``tolerance`` (step 2).
+
+    Each step removes the interior key whose removal changes the curve least
+    (max over its span, sampled every half frame), while that is under the
+    tolerance.
+    """
+    keys = list(curve.keys)
+    while tolerance > 0 and len(keys) > 2:
+        errors = removal_errors(keys)
         j = int(np.argmin(errors))
-        if errors[j] >= tolerance:
+        if not errors[j] < tolerance:
             break
-        cur = Curve(cur.name, cur.keys[: j + 1] + cur.keys[j + 2 :])
-    return cur
+        del keys[j]
+    return Curve(curve.name, keys)
 
 
 def exaggerate(keys: Sequence[Key], factor: float, rest: float) -> list[Key]:

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from data_schema.protocol import PolishConfig
-from protocol.polish import clamp, flatten_extremes, merge_crowded, polish_take, simplify
+from protocol.polish import clamp, flatten_extremes, merge_crowded, polish_take, removal_errors, simplify
 from stylize.model import Curve, Key, Take
 
 
@@ -99,3 +99,24 @@ def test_exaggeration_scales_deviation_from_the_rest_value(factor):
     got = np.array([k.value for k in out.keys])
     want = rest + factor * (np.array([k.value for k in c.keys]) - rest)
     assert np.allclose(got, want)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.floats(0, 1), min_size=3, max_size=9), st.integers(0, 2**31))
+def test_removal_errors_match_removing_each_key_alone(values, seed):
+    """The every-other-key shortcut equals the obvious way: rebuild the curve without key i."""
+    rng = np.random.default_rng(seed)
+    times = np.cumsum(rng.uniform(1.0, 9.0, len(values)))
+    keys = [Key(float(t), float(v), "bezier", float(rng.normal(0, 0.05)), float(rng.normal(0, 0.05)),
+                float(rng.uniform(0.1, 0.6)), float(rng.uniform(0.1, 0.6)))
+            for t, v in zip(times, values, strict=True)]  # fmt: skip
+    got = removal_errors(keys)
+    full = Curve("c", keys)
+    for i in range(1, len(keys) - 1):
+        frames = np.linspace(
+            times[i - 1], times[i + 1], max(8, int(np.ceil(times[i + 1] - times[i - 1])) * 2 + 1)
+        )
+        without = Curve("c", keys[:i] + keys[i + 1 :])
+        want = np.max(np.abs(without.evaluate(frames) - full.evaluate(frames)))
+        assert got[i] == pytest.approx(want, abs=1e-12)
+    assert np.isinf(got[0]) and np.isinf(got[-1])
