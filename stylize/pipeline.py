@@ -36,6 +36,10 @@ from stylize.segmentation import ExampleSegment, sample_curve, segment_dictionar
 from stylize.warping import assemble
 
 METHODS = ("distance", "sax", "hmm")
+DESCRIPTION = (
+    "Stylize a dense mocap take with hand-keyed example curves (Ruhland, Prasad & McDonnell 2017): "
+    "the artist's keys, eases and timing on the performer's motion, with far fewer keys."
+)
 CHUNK = 24  # segments compared per round of the greedy coverage
 DEFAULT_THRESHOLD = {"distance": 0.06, "sax": 0.45, "hmm": 0.12}
 DEFAULT_AMPLITUDE = {"distance": "keep", "sax": "fit", "hmm": "fit"}
@@ -347,7 +351,7 @@ def build_parser() -> argparse.ArgumentParser:
     d = Params()
     ap = _Parser(
         prog="toonface stylize",
-        description=__doc__.split("\n\n")[0],
+        description=DESCRIPTION,
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     ap.add_argument("--take", required=True, help="the mocap take (any readable format)")

@@ -64,3 +64,15 @@ def test_profiles_find_a_planted_stretched_copy():
     assert abs(end - 160) <= 2 and abs(int(pr.starts[end]) - 100) <= 2
     tau, frames = pr.time_map(end)
     assert np.all(np.diff(frames) > 0) and np.all(np.diff(tau) > 0)
+
+
+def test_float32_costs_agree_with_float64():
+    rng = np.random.default_rng(12)
+    phi_p, p, phi_q, q = _random_problem(rng, 120, 30)
+    c64, s64, b64 = hmm.viterbi_batch(phi_p, p, [phi_q], [q], np.ones(1), band=4)
+    c32, s32, b32 = hmm.viterbi_batch(phi_p, p, [phi_q], [q], np.ones(1), band=4, dtype=np.float32)
+    ok = np.isfinite(c64[0])
+    np.testing.assert_allclose(c32[0][ok], c64[0][ok], rtol=1e-5)
+    end = int(np.argmin(c64[0]))
+    assert int(np.argmin(c32[0])) == end and list(b32(0, end)) == list(b64(0, end))
+    assert s32[0][end] == s64[0][end]

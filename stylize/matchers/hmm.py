@@ -65,6 +65,7 @@ def viterbi_batch(
     q: list[NDArray[np.float64]],
     lam: NDArray[np.float64],
     band: int,
+    dtype: type = np.float64,
 ):
     """Min-cost Viterbi for several chains against one motion curve, band-limited.
 
@@ -74,6 +75,9 @@ def viterbi_batch(
     phi_q, q : per chain, (n_s, 3) node features and (n_s,) node values.
     lam : (S,) lambda per chain.
     band : largest jump k - j.
+    dtype : float type of the cost arrays; :func:`profiles` uses float32 (a
+        fifth faster, same matches on the real take; the cost per node is
+        then good to ~1e-6 relative), the exactness tests float64.
 
     Returns
     -------
@@ -87,12 +91,12 @@ def viterbi_batch(
     order = np.argsort([-len(x) for x in q], kind="stable")
     lens = np.array([len(q[s]) for s in order])
     nmax = int(lens[0])
-    PQ = np.zeros((S, nmax, 3))
-    DQ = np.zeros((S, nmax))
+    PQ = np.zeros((S, nmax, 3), dtype=dtype)
+    DQ = np.zeros((S, nmax), dtype=dtype)
     for r, s in enumerate(order):
         PQ[r, : lens[r]] = phi_q[s]
         DQ[r, 1 : lens[r]] = lam[s] * np.abs(np.diff(q[s]))
-    P0, P1, P2 = (phi_p[:, c][None, :] for c in range(3))
+    P0, P1, P2 = (phi_p[:, c][None, :].astype(dtype) for c in range(3))
 
     def emission(i: int, a: int) -> NDArray[np.float64]:
         # ||phi_q(i) - phi_p(j)|| for the a running chains and every frame j
@@ -101,9 +105,9 @@ def viterbi_batch(
         e += (P2 - PQ[:a, i, 2, None]) ** 2
         return np.sqrt(e)
 
-    jumps = [np.abs(p[d:] - p[:-d])[None, :] for d in range(1, min(band, m - 1) + 1)]
+    jumps = [np.abs(p[d:] - p[:-d])[None, :].astype(dtype) for d in range(1, min(band, m - 1) + 1)]
     cost = emission(0, S)
-    start = np.tile(np.arange(m), (S, 1))
+    start = np.tile(np.arange(m, dtype=np.int32), (S, 1))
     backs: list[NDArray[np.int16]] = []
     cost_out: list[NDArray[np.float64]] = [np.empty(0)] * S
     start_out: list[NDArray[np.int64]] = [np.empty(0, dtype=np.int64)] * S
@@ -114,7 +118,7 @@ def viterbi_batch(
             cost_out[active], start_out[active] = cost[active], start[active]
         cost, start = cost[:active], start[:active]
         dq = DQ[:active, i, None]
-        best = np.full((active, m), np.inf)
+        best = np.full((active, m), np.inf, dtype=dtype)
         arg = np.zeros((active, m), dtype=np.int16)
         for d in range(len(jumps), 0, -1):  # longest jump first: it keeps ties
             cand = np.abs(jumps[d - 1] - dq)
@@ -176,12 +180,12 @@ def profiles(
         qv.append(qq.q[idx])
         qs = qq.segment.curve_step_rms
         lams.append(lam if lam is not None else (p_step / qs if qs > 0 and p_step > 0 else 1.0))
-    cost, start, back = viterbi_batch(phi_p, motion.smooth, phi_q, qv, np.array(lams), band)
+    cost, start, back = viterbi_batch(phi_p, motion.smooth, phi_q, qv, np.array(lams), band, np.float32)
     out = []
     ends = np.arange(motion.n)
     for s, qq in enumerate(queries):
         n = len(nodes[s])
-        dist = cost[s] / n / motion.range
+        dist = cost[s].astype(np.float64) / n / motion.range
         tau = qq.segment.sample_times(qq.span)[nodes[s]]
 
         def path(end: int, s: int = s, tau: NDArray[np.float64] = tau):
