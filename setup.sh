@@ -10,6 +10,8 @@ DEBIAN_PACKAGES=(
   libgl1-mesa-dri libegl1 libegl-mesa0 libglu1-mesa   # Mesa software OpenGL/EGL (Blender, PsychoPy)
   libxi6 libxkbcommon0 libsm6 libxrender1 libxxf86vm1 libxfixes3 libxext6  # what bpy links
   libasound2 libportaudio2 libsndfile1   # PsychoPy sound
+  libxcb-icccm4 libxcb-cursor0 libxcb-keysyms1 libxcb-image0 libxcb-render-util0
+  libxkbcommon-x11-0 libxcb-xinerama0 libxcb-shape0 libxcb-xkb1  # Qt for PsychoPy's participant dialog
   ffmpeg                          # encode and probe clips
   espeak-ng                       # speech for block 3 of the experiment
   r-base-core r-cran-afex r-cran-car r-cran-cardata r-cran-jsonlite  # R reference for the ANOVA
