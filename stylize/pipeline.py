@@ -65,6 +65,8 @@ class Params:
     match whose warped keys stray more than this fraction of the range, RMS)
     and ``overshoot`` (shorten handles rising above their interval by more
     than this fraction of the range); see :mod:`stylize.warping`.
+    ``min_range`` (channel units): a channel whose mocap range is smaller is
+    not matched, only bridged (tracker noise on an unused shape).
     distance: ``offset`` (mean|start|none).  sax: ``alphabet`` (3..10),
     ``paa`` (w, PAA segments, <= every query's length).  hmm: ``band`` (largest
     jump k - j per example node), ``hmm_step`` (motion frames between example
@@ -94,6 +96,7 @@ class Params:
     gain_limits: tuple[float, float] = field(default=(0.25, 4.0))
     bounds: str | None = "auto"
     reject: float | None = 0.15
+    min_range: float = 0.02
     overshoot: float | None = 0.05
 
     def resolved(self, method: str) -> Params:
@@ -141,6 +144,8 @@ class Params:
             bad(f"feature_frames={self.feature_frames!r}: must be positive")
         if self.lam is not None and not (np.isfinite(self.lam) and self.lam > 0):
             bad(f"lam={self.lam!r}: lambda must be positive (or None for the paper's ratio)")
+        if not (np.isfinite(self.min_range) and self.min_range >= 0):
+            bad(f"min_range={self.min_range!r}: must be a non-negative number (channel units)")
         for name in ("reject", "overshoot"):
             v = getattr(self, name)
             if v is not None and not (np.isfinite(v) and v > 0):
@@ -159,21 +164,23 @@ class Params:
         return d
 
 
-def _figures(before: list[Curve], after: list[Curve], matches: int, seconds: float) -> ReportFigures:
-    k_in = sum(len(c) for c in before)
-    k_out = sum(len(c) for c in after)
-    sq, n, mx = 0.0, 0, 0.0
-    for b, a in zip(before, after, strict=True):
-        d = sample_curve(a, b.times) - b.values
-        sq += float(d @ d)
-        n += d.size
-        mx = max(mx, float(np.abs(d).max()) if d.size else 0.0)
+def _deviation(before: Curve, after: Curve) -> tuple[float, int, float]:
+    """(sum of squares, count, max) of the stylized curve's deviation at every mocap key."""
+    d = sample_curve(after, before.times) - before.values
+    return float(d @ d), int(d.size), float(np.abs(d).max()) if d.size else 0.0
+
+
+def _figures(
+    k_in: int, k_out: int, dev: list[tuple[float, int, float]], matches: int, seconds: float
+) -> ReportFigures:
+    sq = sum(x[0] for x in dev)
+    n = sum(x[1] for x in dev)
     return ReportFigures(
         keys_in=k_in,
         keys_out=k_out,
         reduction=1.0 - k_out / k_in if k_in else 0.0,
         rms=float(np.sqrt(sq / n)) if n else 0.0,
-        max_dev=mx,
+        max_dev=max((x[2] for x in dev), default=0.0),
         matches=matches,
         seconds=seconds,
     )
@@ -212,7 +219,9 @@ def stylize_curve(
     scales = (1.0,) if method == "hmm" else params.scales
     if method == "sax" and segments:
         _check_paa(segments, fps, min(scales), params.paa)
-    if segments and np.ptp(motion.p) > 0:
+    # A channel that hardly moves (tracker noise on a shape the face does not use) is not
+    # matched: a bridge within gap_tolerance keys it, as an animator would leave it nearly flat.
+    if segments and np.ptp(motion.p) > params.min_range:
         cov = Coverage(motion.n, threshold=float(params.threshold), search=params.search)
         matcher = MATCHERS[method]
         kw = params.as_dict()
@@ -316,10 +325,12 @@ def stylize(
         counts[name] = (n, time.perf_counter() - t0)
     curves = couple(curves, groups)
     seconds = time.perf_counter() - t_start
-    channels = {n: _figures([take.curves[n]], [curves[n]], *counts[n]) for n in take.curves}
+    dev = {n: _deviation(take.curves[n], curves[n]) for n in take.curves}
+    channels = {n: _figures(len(take.curves[n]), len(curves[n]), [dev[n]], *counts[n]) for n in take.curves}
     total = _figures(
-        list(take.curves.values()),
-        [curves[n] for n in take.curves],
+        take.key_count,
+        sum(len(curves[n]) for n in take.curves),
+        list(dev.values()),
         sum(v[0] for v in counts.values()),
         seconds,
     )
@@ -403,6 +414,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=_tolerance,
         default=d.overshoot,
         help="shorten handles overshooting by more than this fraction of the range, or none",
+    )
+    g.add_argument(
+        "--min-range",
+        type=float,
+        default=d.min_range,
+        help="channels moving less than this (channel units) are bridged, not matched",
     )
     g.add_argument("--smooth-frames", type=int, default=d.smooth_frames)
     g.add_argument("--emotion", help="use only examples of this emotion")

@@ -70,8 +70,8 @@ def test_report_figures_are_what_they_say(result, real_take):
 @pytest.mark.parametrize("ext", [".anim", ".gltf"])
 def test_output_reimports_unchanged(result, tmp_path, ext):
     _, out, _ = result
-    # a dozen channels: every kind (blink, brows, jaw, head, eyes) at a fraction of the writer's time
-    names = [n for n in out.channels if n.startswith(("eyeBlink", "brow", "jaw", "head", "leftEye"))][:12]
+    # six channels of every kind (blink, brows, jaw, head, eyes): the glTF writer takes ~0.2 s a channel
+    names = [n for n in out.channels if n.startswith(("eyeBlink", "brow", "jaw", "head", "leftEye"))][::3][:6]
     out = out.subset(names)
     path = tmp_path / f"out{ext}"
     write_take(out, path)
