@@ -235,6 +235,8 @@ def stylize_curve(
             # Only segments that can still fit somewhere are compared (longest first).
             chunk = [sg for sg in segments[c0 : c0 + CHUNK] if sg.span_frames(fps, min(scales)) <= gap]
             queries = make_queries(chunk, fps, gap + 1, scales, tables)
+            if method == "hmm":
+                kw["free"] = cov.used == 0
             if queries:
                 cov.offer(matcher(motion, queries, **kw))
         matches = cov.result()

@@ -66,6 +66,7 @@ def viterbi_batch(
     lam: NDArray[np.float64],
     band: int,
     dtype: type = np.float64,
+    breaks: NDArray[np.bool_] | None = None,
 ):
     """Min-cost Viterbi for several chains against one motion curve, band-limited.
 
@@ -75,6 +76,8 @@ def viterbi_batch(
     phi_q, q : per chain, (n_s, 3) node features and (n_s,) node values.
     lam : (S,) lambda per chain.
     band : largest jump k - j.
+    breaks : (M - 1,) bool, optional; ``breaks[j]`` forbids every jump over
+        the edge from state j to j + 1 (used for the compacted uncovered runs).
     dtype : float type of the cost arrays; :func:`profiles` uses float32 (a
         fifth faster, same matches on the real take; the cost per node is
         then good to ~1e-6 relative), the exactness tests float64.
@@ -106,6 +109,11 @@ def viterbi_batch(
         return np.sqrt(e)
 
     jumps = [np.abs(p[d:] - p[:-d])[None, :].astype(dtype) for d in range(1, min(band, m - 1) + 1)]
+    if breaks is not None and breaks.any():
+        cb = np.concatenate([[0], np.cumsum(breaks)])
+        for d in range(1, len(jumps) + 1):
+            crossed = cb[d:] - cb[:-d] > 0
+            jumps[d - 1] = np.where(crossed[None, :], np.inf, jumps[d - 1]).astype(dtype)
     cost = emission(0, S)
     start = np.tile(np.arange(m, dtype=np.int32), (S, 1))
     backs: list[NDArray[np.int16]] = []
@@ -156,12 +164,16 @@ def profiles(
     hmm_step: int = 2,
     feature_frames: float = 6.0,
     lam: float | None = None,
+    free: NDArray[np.bool_] | None = None,
     **_: object,
 ) -> list[Profile]:
     """Viterbi profiles: for every query and end frame, the best path's cost per node / range.
 
     Only the scale-1 query of each segment is needed (the path does the
-    scaling); others are matched too if given.
+    scaling); others are matched too if given.  ``free`` (optional, one
+    bool per edge between frames) says which edges are still uncovered:
+    the chain is then solved on the uncovered runs only, so every path it
+    returns can still be accepted, at a fraction of the cost.
     """
     if band < 1 or hmm_step < 1:
         raise ToonfaceError(f"HMM: band ({band}) and hmm_step ({hmm_step}) must be at least 1")
@@ -180,16 +192,34 @@ def profiles(
         qv.append(qq.q[idx])
         qs = qq.segment.curve_step_rms
         lams.append(lam if lam is not None else (p_step / qs if qs > 0 and p_step > 0 else 1.0))
-    cost, start, back = viterbi_batch(phi_p, motion.smooth, phi_q, qv, np.array(lams), band, np.float32)
-    out = []
     ends = np.arange(motion.n)
+    # Only states on runs still uncovered can take part in a new match: solve on those alone.
+    states = ends
+    breaks = None
+    if free is not None and free.size == motion.n - 1 and np.mean(free) < 0.9:
+        touch = np.zeros(motion.n, dtype=bool)
+        touch[:-1] |= free
+        touch[1:] |= free
+        states = np.flatnonzero(touch)
+        if states.size < 2:
+            return []
+        breaks = ~(free[states[:-1]] & (np.diff(states) == 1))
+    cost, start, back = viterbi_batch(
+        phi_p[states], motion.smooth[states], phi_q, qv, np.array(lams), band, np.float32, breaks
+    )
+    out = []
     for s, qq in enumerate(queries):
         n = len(nodes[s])
-        dist = cost[s].astype(np.float64) / n / motion.range
+        dist = np.full(motion.n, np.inf)
+        dist[states] = cost[s].astype(np.float64) / n / motion.range
+        first = np.zeros(motion.n, dtype=np.int64)
+        first[states] = states[start[s]]
         tau = qq.segment.sample_times(qq.span)[nodes[s]]
+        pos = np.full(motion.n, -1, dtype=np.int64)
+        pos[states] = np.arange(states.size)
 
-        def path(end: int, s: int = s, tau: NDArray[np.float64] = tau):
-            return tau, back(s, int(end)).astype(float)
+        def path(end: int, s: int = s, tau: NDArray[np.float64] = tau, pos=pos, states=states):
+            return tau, states[back(s, int(pos[end]))].astype(float)
 
-        out.append(Profile(qq, start[s].astype(np.int64), ends, dist, None, path))
+        out.append(Profile(qq, first, ends, dist, None, path))
     return out
