@@ -87,7 +87,8 @@ def naive_table(take, db):
     prof, _, fast = timed(distance.profiles, motion, queries)
     ref, _, slow = timed(lambda: [naive_sse.sse_scan(p, q.q) for q in queries])
     same = all(int(np.argmin(a.dist)) == int(np.argmin(b)) for a, b in zip(prof, ref, strict=True))
-    print(f"| distance (SSE profile by window products) | {fast:.4f} | {slow:.3f} | {slow / fast:.0f}x | {same} |")
+    name = "distance (SSE profile by window products)"
+    print(f"| {name} | {fast:.4f} | {slow:.3f} | {slow / fast:.0f}x | {same} |")
 
     thr, w, a = 0.6, 4, 5
     flat = sax.FLAT * motion.range
