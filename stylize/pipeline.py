@@ -18,7 +18,9 @@ Thresholds (``threshold``; None picks the method's default)
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import dataclasses
+import multiprocessing
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -253,6 +255,31 @@ def stylize_curve(
     return out, len(kept)
 
 
+_SHARED: tuple | None = None  # what forked workers inherit (never pickled)
+
+
+def _one_channel(name: str) -> tuple[str, Curve, int, float]:
+    take, database, method, p, src = _SHARED  # type: ignore[misc]
+    t0 = time.perf_counter()
+    curve, n = stylize_curve(take.curves[name], take.fps, database, method, p, path=src)
+    return name, curve, n, time.perf_counter() - t0
+
+
+def _run_channels(take: Take, database: Database, method: str, p: Params, src: str, jobs: int):
+    """Every channel through :func:`stylize_curve`, in ``jobs`` forked processes if more than 1."""
+    global _SHARED
+    _SHARED = (take, database, method, p, src)
+    try:
+        names = list(take.curves)
+        if jobs == 1 or len(names) < 2 or "fork" not in multiprocessing.get_all_start_methods():
+            return [_one_channel(n) for n in names]
+        ctx = multiprocessing.get_context("fork")
+        with concurrent.futures.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+            return list(pool.map(_one_channel, names, chunksize=max(1, len(names) // (4 * jobs))))
+    finally:
+        _SHARED = None
+
+
 def stylize(
     take: Take,
     database: Database,
@@ -260,6 +287,7 @@ def stylize(
     *,
     take_name: str | None = None,
     database_names: list[str] | None = None,
+    jobs: int = 1,
     **params: Any,
 ) -> tuple[Take, Report]:
     """Stylize a dense mocap take against a database of hand-keyed example takes.
@@ -273,6 +301,10 @@ def stylize(
     method : {"distance", "sax", "hmm"}
     take_name, database_names : optional
         What the report calls the take and the database.
+    jobs : int
+        Channels stylized in this many processes at once (forked; results
+        are identical to ``jobs=1``).  Leave 1 when an outer executor
+        already runs one stylization per core.
     **params
         Any field of :class:`Params`.
 
@@ -321,10 +353,11 @@ def stylize(
     groups = parse_groups(p.couple, take.channels)
     curves: dict[str, Curve] = {}
     counts: dict[str, tuple[int, float]] = {}
-    for name, c in take.curves.items():
-        t0 = time.perf_counter()
-        curves[name], n = stylize_curve(c, take.fps, database, method, p, path=src)
-        counts[name] = (n, time.perf_counter() - t0)
+    if not isinstance(jobs, int) or jobs < 1:
+        raise ToonfaceError(f"parameter jobs={jobs!r}: must be a positive number of processes")
+    for name, curve, n, secs in _run_channels(take, database, method, p, src, jobs):
+        curves[name] = curve
+        counts[name] = (n, secs)
     curves = couple(curves, groups)
     seconds = time.perf_counter() - t_start
     dev = {n: _deviation(take.curves[n], curves[n]) for n in take.curves}
@@ -385,6 +418,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="A,B[,C]",
         help='channels that share key times (repeatable), or "auto" for left/right pairs',
     )
+    ap.add_argument("--jobs", "-j", type=int, default=1, help="stylize channels in this many processes")
     g = ap.add_argument_group("matching")
     g.add_argument("-k", type=int, default=d.k, help="minimum keys per example segment")
     g.add_argument("--split", choices=("salient", "middle"), default=d.split)
@@ -463,7 +497,9 @@ def main_stylize(argv: list[str] | None = None) -> int:
     else:
         database = examples.load_database()
         names = [examples.NAME]
-    out, report = stylize(take, database, args.method, take_name=args.take, database_names=names, **params)
+    out, report = stylize(
+        take, database, args.method, take_name=args.take, database_names=names, jobs=args.jobs, **params
+    )
     write_take(out, args.out)
     if args.report:
         with atomic_write(args.report) as fh:

@@ -170,3 +170,16 @@ def test_api_errors_name_the_problem():
 
 def test_committed_report_schema_is_the_generated_one():
     assert json.loads(SCHEMA_PATH.read_text()) == report_json_schema()
+
+
+def test_jobs_give_identical_results(small_take):
+    tk = read_take(small_take)
+    db = load_database()
+    one, rep1 = stylize(tk, db, "sax")
+    two, rep2 = stylize(tk, db, "sax", jobs=2)
+    assert all(one[n].keys == two[n].keys for n in tk.curves)
+    assert rep1.total.keys_out == rep2.total.keys_out
+    from stylize.errors import ToonfaceError
+
+    with pytest.raises(ToonfaceError, match="jobs"):
+        stylize(tk, db, "sax", jobs=0)
