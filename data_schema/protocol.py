@@ -149,7 +149,7 @@ class RenderConfig(BaseModel):
     width: int = Field(default=640, ge=16, multiple_of=2, description="clip width in pixels (even: H.264)")
     height: int = Field(default=480, ge=16, multiple_of=2, description="clip height in pixels (even)")
     fps: float = Field(default=30.0, gt=0, description="clip frame rate (the paper: 30)")
-    samples: int = Field(default=16, ge=1, description="render samples (anti-aliasing)")
+    samples: int = Field(default=4, ge=1, description="render samples (Workbench anti-aliasing)")
     seconds: float | None = Field(
         default=None, gt=0, description="clip length in seconds; None = each take's own length"
     )
