@@ -13,11 +13,11 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from data_schema._load import load_json_model
 from stylize.errors import ToonfaceError
 
 CLIP_ID_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
@@ -63,18 +63,7 @@ def load_clip_manifest(path: str | Path, check_files: bool = True) -> tuple[Clip
     With ``check_files`` every clip's file must exist (checked before any trial).
     """
     path = Path(path)
-    try:
-        raw = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ToonfaceError("clip manifest not found", path=path) from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ToonfaceError(f"clip manifest is not valid JSON ({exc})", path=path) from None
-    try:
-        manifest = ClipManifest.model_validate(raw)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        where = ".".join(str(p) for p in err["loc"])
-        raise ToonfaceError(f"clip manifest: {where}: {err['msg']}", path=path) from None
+    manifest = load_json_model(path, ClipManifest, "clip manifest")
     base = path.parent
     if check_files:
         for c in manifest.clips:

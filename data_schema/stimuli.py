@@ -32,10 +32,10 @@ import sys
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from data_schema._load import load_json_model
 from data_schema.clips import CLIP_ID_PATTERN
-from stylize.errors import ToonfaceError
 
 SCHEMA_ID = "toonface.stimuli/1"
 SCHEMA_FILE = Path(__file__).with_name("stimuli.schema.json")
@@ -103,24 +103,7 @@ def load_stimuli(path: str | Path) -> tuple[StimulusManifest, Path]:
     fails that clip only, when it is rendered.
     """
     path = Path(path)
-    try:
-        raw = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ToonfaceError("stimulus manifest not found", path=path) from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ToonfaceError(f"stimulus manifest is not valid JSON ({exc})", path=path) from None
-    try:
-        manifest = StimulusManifest.model_validate(raw)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        loc = list(err["loc"])
-        where = ".".join(str(p) for p in loc)
-        if len(loc) >= 2 and loc[0] == "clips" and isinstance(loc[1], int) and isinstance(raw, dict):
-            try:
-                where += f" (clip {raw['clips'][loc[1]].get('clip_id', '?')!r})"
-            except (KeyError, IndexError, TypeError, AttributeError):
-                pass
-        raise ToonfaceError(f"stimulus manifest: {where}: {err['msg']}", path=path) from None
+    manifest = load_json_model(path, StimulusManifest, "stimulus manifest")
     return manifest, path.parent.resolve()
 
 
