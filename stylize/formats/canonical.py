@@ -20,6 +20,7 @@ from pydantic import ValidationError
 from data_schema.take import FORMAT_NAME, FORMAT_VERSION, KeyModel, TakeModel
 from stylize.atomic import atomic_write
 from stylize.errors import ToonfaceError
+from stylize.formats._files import read_input_text
 from stylize.model import Curve, Key, Take
 
 __all__ = ["is_canonical", "read_canonical", "take_from_json", "take_to_json", "write_canonical"]
@@ -37,16 +38,7 @@ def _reject_constant(name: str) -> float:
 def load_json(path: str | Path) -> Any:
     """Parse a JSON file strictly (no NaN/Infinity); errors become ToonfaceError."""
     path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except FileNotFoundError:
-        raise ToonfaceError("file not found", path=path) from None
-    except IsADirectoryError:
-        raise ToonfaceError("is a folder, not a file", path=path) from None
-    except UnicodeDecodeError as exc:
-        raise ToonfaceError(f"not UTF-8 text (byte {exc.start})", path=path) from None
-    except OSError as exc:
-        raise ToonfaceError(f"cannot read: {exc.strerror}", path=path) from None
+    text = read_input_text(path)
     try:
         return json.loads(text, parse_constant=_reject_constant)
     except json.JSONDecodeError as exc:

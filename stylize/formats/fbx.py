@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from stylize.errors import ToonfaceError
+from stylize.formats._files import read_input_bytes
 from stylize.model import NONWEIGHTED, Curve, Key, Take
 
 __all__ = ["KTIME_PER_SECOND", "TIME_MODES", "read_fbx"]
@@ -274,12 +275,7 @@ def read_fbx(path: str | Path) -> Take:
         not add up, naming the line or channel.
     """
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise ToonfaceError("file not found", path=path) from None
-    except OSError as exc:
-        raise ToonfaceError(f"cannot read: {exc.strerror or exc}", path=path) from None
+    raw = read_input_bytes(path)
     if raw.startswith(b"Kaydara FBX Binary"):
         raise ToonfaceError("binary FBX is not supported; export FBX ASCII", path=path)
     try:

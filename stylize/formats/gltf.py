@@ -57,6 +57,7 @@ import pygltflib
 from numpy.typing import NDArray
 
 from stylize.errors import ToonfaceError
+from stylize.formats._files import read_input_bytes
 from stylize.formats._gltf_buffers import read_accessor
 from stylize.model import NONWEIGHTED, Curve, Key, Take
 
@@ -109,12 +110,7 @@ def keys_to_hermite(
 
 # -- reading ----------------------------------------------------------------
 def _load(path: Path) -> pygltflib.GLTF2:
-    try:
-        head = path.read_bytes()[:4]
-    except FileNotFoundError:
-        raise ToonfaceError("file not found", path=path) from None
-    except OSError as exc:
-        raise ToonfaceError(f"cannot read: {exc.strerror or exc}", path=path) from None
+    head = read_input_bytes(path)[:4]
     try:
         with warnings.catch_warnings():  # pygltflib warns about damage it then fails on, or ignores
             warnings.simplefilter("ignore")

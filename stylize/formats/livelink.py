@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from stylize.errors import ToonfaceError
+from stylize.formats._files import read_input_text
 from stylize.model import Curve, Take
 
 __all__ = ["ARKIT_SHAPES", "LIVELINK_ROTATIONS", "read_livelink"]
@@ -116,14 +117,7 @@ def read_livelink(path: str | Path, fps: float | None = None, subframes: bool = 
         names the file, the row (1 = header) and the column.
     """
     path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8-sig")
-    except FileNotFoundError:
-        raise ToonfaceError("file not found", path=path) from None
-    except UnicodeDecodeError as exc:
-        raise ToonfaceError(f"not UTF-8 text (byte {exc.start})", path=path) from None
-    except OSError as exc:
-        raise ToonfaceError(f"cannot read: {exc.strerror or exc}", path=path) from None
+    text = read_input_text(path, "utf-8-sig")
     try:
         rows = list(csv.reader(io.StringIO(text, newline="")))
     except csv.Error as exc:

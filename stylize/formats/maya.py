@@ -67,6 +67,7 @@ from pathlib import Path
 from typing import Any
 
 from stylize.errors import ToonfaceError
+from stylize.formats._files import read_input_text
 from stylize.model import NONWEIGHTED, Curve, Key, Take
 
 __all__ = ["TIME_UNITS", "read_anim"]
@@ -331,14 +332,7 @@ def read_anim(path: str | Path) -> Take:
         On a malformed or truncated file, naming the line and channel.
     """
     path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except FileNotFoundError:
-        raise ToonfaceError("file not found", path=path) from None
-    except UnicodeDecodeError as exc:
-        raise ToonfaceError(f"not UTF-8 text (byte {exc.start})", path=path) from None
-    except OSError as exc:
-        raise ToonfaceError(f"cannot read: {exc.strerror or exc}", path=path) from None
+    text = read_input_text(path)
     lines = _Lines(text, path)
     header: dict[str, str] = {}
     blocks: list[dict[str, Any]] = []
