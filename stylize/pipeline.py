@@ -6,25 +6,19 @@ curve by the chosen matcher (:mod:`stylize.matchers`), matches are accepted
 longest first without overlap (:mod:`stylize.coverage`) and the matched spans
 are replaced by the warped artist keys, C1 at every join
 (:mod:`stylize.warping`).  Coupled channels can share key times
-(:mod:`stylize.couple`).
-
-Thresholds (``threshold``; None picks the method's default)
-    distance: RMS deviation per frame / channel range (default 0.06);
-    sax: z-normalised Euclidean distance per sample, also the bound the
-    MINDIST lower bound prunes with (default 0.45);
-    hmm: Viterbi path cost per example node / channel range (default 0.12).
+(:mod:`stylize.couple`).  The parameters (:class:`Params`, their thresholds'
+scales) and the CLI's argument parser live in :mod:`stylize.params` and are
+importable from here too.
 """
 
 from __future__ import annotations
 
-import argparse
 import concurrent.futures
 import dataclasses
 import multiprocessing
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
 import numpy as np
 
@@ -34,136 +28,31 @@ from stylize.coverage import Coverage
 from stylize.errors import ToonfaceError
 from stylize.matchers import MATCHERS, make_queries, motion_curve
 from stylize.model import Curve, Database, Take
+from stylize.params import (
+    DEFAULT_AMPLITUDE,
+    DEFAULT_THRESHOLD,
+    DESCRIPTION,
+    METHODS,
+    Params,
+    build_parser,
+)
 from stylize.segmentation import ExampleSegment, sample_curve, segment_dictionary
 from stylize.warping import assemble
 
-METHODS = ("distance", "sax", "hmm")
-DESCRIPTION = (
-    "Stylize a dense mocap take with hand-keyed example curves (Ruhland, Prasad & McDonnell 2017): "
-    "the artist's keys, eases and timing on the performer's motion, with far fewer keys."
-)
+__all__ = [
+    "CHUNK",
+    "DEFAULT_AMPLITUDE",
+    "DEFAULT_THRESHOLD",
+    "DESCRIPTION",
+    "METHODS",
+    "Params",
+    "build_parser",
+    "main_stylize",
+    "stylize",
+    "stylize_curve",
+]
+
 CHUNK = 24  # segments compared per round of the greedy coverage
-DEFAULT_THRESHOLD = {"distance": 0.06, "sax": 0.45, "hmm": 0.12}
-DEFAULT_AMPLITUDE = {"distance": "keep", "sax": "fit", "hmm": "fit"}
-
-
-@dataclass(frozen=True)
-class Params:
-    """Every parameter of a stylization run (the CLI's options, same names).
-
-    Common: ``k`` (minimum keys per segment, >= 2), ``split`` (salient|middle,
-    see :mod:`stylize.segmentation`), ``scales`` (Keogh's ScalingFactors
-    tried, each in 0.25..4), ``threshold`` (module docstring), ``search``
-    (best|first, :mod:`stylize.coverage`), ``amplitude`` (keep|fit, None =
-    method default, :mod:`stylize.warping`), ``gap_tolerance`` (fraction of
-    the channel range a gap bridge may stray from the smoothed mocap before
-    a breakdown key is added; None = no extra keys), ``smooth_frames``
-    (Savitzky-Golay window for join values/tangents and HMM features; 0 =
-    raw), ``emotion`` (use only examples of this emotion), ``any_channel``
-    (match every example curve against every channel), ``skip_short``
-    (skip example curves with fewer than k keys rather than fail),
-    ``couple`` (groups of channels sharing key times, or "auto"), ``bounds``
-    ("auto" keeps blendshape keys within [0, 1], None), ``reject`` (drop a
-    match whose warped keys stray more than this fraction of the range, RMS)
-    and ``overshoot`` (shorten handles rising above their interval by more
-    than this fraction of the range); see :mod:`stylize.warping`.
-    ``min_range`` (channel units): a channel whose mocap range is smaller is
-    not matched, only bridged (tracker noise on an unused shape).
-    distance: ``offset`` (mean|start|none).  sax: ``alphabet`` (3..10),
-    ``paa`` (w, PAA segments, <= every query's length).  hmm: ``band`` (largest
-    jump k - j per example node), ``hmm_step`` (motion frames between example
-    nodes), ``feature_frames`` (h in phi = [p, h p', h^2 p'']), ``lam``
-    (lambda, None = the paper's ratio of curve lengths).
-    """
-
-    k: int = 3
-    split: str = "salient"
-    scales: tuple[float, ...] = (0.8, 1.0, 1.25)
-    threshold: float | None = None
-    search: str = "best"
-    amplitude: str | None = None
-    gap_tolerance: float | None = 0.06
-    smooth_frames: int = 7
-    emotion: str | None = None
-    any_channel: bool = False
-    skip_short: bool = False
-    couple: tuple[str, ...] = ()
-    offset: str = "mean"
-    alphabet: int = 5
-    paa: int = 4
-    band: int = 4
-    hmm_step: int = 2
-    feature_frames: float = 6.0
-    lam: float | None = None
-    gain_limits: tuple[float, float] = field(default=(0.25, 4.0))
-    bounds: str | None = "auto"
-    reject: float | None = 0.15
-    min_range: float = 0.02
-    overshoot: float | None = 0.05
-
-    def resolved(self, method: str) -> Params:
-        return dataclasses.replace(
-            self,
-            threshold=DEFAULT_THRESHOLD[method] if self.threshold is None else self.threshold,
-            amplitude=DEFAULT_AMPLITUDE[method] if self.amplitude is None else self.amplitude,
-        )
-
-    def validate(self) -> None:
-        """Raise :class:`ToonfaceError` naming the first parameter out of range."""
-
-        def bad(msg: str) -> None:
-            raise ToonfaceError(f"parameter {msg}")
-
-        if not isinstance(self.k, int) or self.k < 2:
-            bad(f"k={self.k!r}: a segment needs at least k >= 2 keys")
-        if self.split not in ("salient", "middle"):
-            bad(f"split={self.split!r}: use salient or middle")
-        if not self.scales or any(not (0.25 <= s <= 4.0) for s in self.scales):
-            bad(f"scales={self.scales!r}: each ScalingFactor must be in 0.25..4")
-        if self.threshold is not None and not (np.isfinite(self.threshold) and self.threshold > 0):
-            bad(f"threshold={self.threshold!r}: must be a positive number")
-        if self.search not in ("best", "first"):
-            bad(f"search={self.search!r}: use best or first")
-        if self.amplitude not in (None, "keep", "fit"):
-            bad(f"amplitude={self.amplitude!r}: use keep or fit")
-        if self.gap_tolerance is not None and not self.gap_tolerance > 0:
-            bad(f"gap_tolerance={self.gap_tolerance!r}: must be positive (or None)")
-        if not isinstance(self.smooth_frames, int) or not 0 <= self.smooth_frames <= 61:
-            bad(f"smooth_frames={self.smooth_frames!r}: use 0..61")
-        if self.offset not in ("mean", "start", "none"):
-            bad(f"offset={self.offset!r}: use mean, start or none")
-        if not isinstance(self.alphabet, int) or not 3 <= self.alphabet <= 10:
-            bad(f"alphabet={self.alphabet!r}: SAX alphabets have 3..10 symbols")
-        if not isinstance(self.paa, int) or self.paa < 1:
-            bad(f"paa={self.paa!r}: w must be a positive number of PAA segments")
-        if not isinstance(self.band, int) or self.band < 1:
-            bad(f"band={self.band!r}: the largest jump must be at least 1 frame")
-        if not isinstance(self.hmm_step, int) or self.hmm_step < 1:
-            bad(f"hmm_step={self.hmm_step!r}: must be at least 1 frame")
-        if self.band < self.hmm_step:
-            bad(f"band={self.band} < hmm_step={self.hmm_step}: the path could not keep pace")
-        if not self.feature_frames > 0:
-            bad(f"feature_frames={self.feature_frames!r}: must be positive")
-        if self.lam is not None and not (np.isfinite(self.lam) and self.lam > 0):
-            bad(f"lam={self.lam!r}: lambda must be positive (or None for the paper's ratio)")
-        if not (np.isfinite(self.min_range) and self.min_range >= 0):
-            bad(f"min_range={self.min_range!r}: must be a non-negative number (channel units)")
-        for name in ("reject", "overshoot"):
-            v = getattr(self, name)
-            if v is not None and not (np.isfinite(v) and v > 0):
-                bad(f"{name}={v!r}: must be a positive fraction of the range (or None)")
-        if self.bounds not in (None, "auto"):
-            bad(f"bounds={self.bounds!r}: use auto or None")
-        lo, hi = self.gain_limits
-        if not 0 < lo <= 1 <= hi:
-            bad(f"gain_limits={self.gain_limits!r}: need 0 < low <= 1 <= high")
-
-    def as_dict(self) -> dict[str, Any]:
-        d = dataclasses.asdict(self)
-        d["scales"] = list(self.scales)
-        d["couple"] = list(self.couple)
-        d["gain_limits"] = list(self.gain_limits)
-        return d
 
 
 def _deviation(before: Curve, after: Curve) -> tuple[float, int, float]:
@@ -381,94 +270,6 @@ def stylize(
         channels=channels,
     )
     return out, report
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:  # one line, exit 2, through run_cli
-        raise ToonfaceError(f"stylize: {message}")
-
-
-def _tolerance(text: str) -> float | None:
-    return None if text.lower() == "none" else float(text)
-
-
-def build_parser() -> argparse.ArgumentParser:
-    """The ``toonface stylize`` argument parser (options are :class:`Params` fields)."""
-    d = Params()
-    ap = _Parser(
-        prog="toonface stylize",
-        description=DESCRIPTION,
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-    )
-    ap.add_argument("--take", required=True, help="the mocap take (any readable format)")
-    ap.add_argument(
-        "--database",
-        nargs="+",
-        metavar="FILE",
-        help="example takes (hand-keyed); default: the embedded example database",
-    )
-    ap.add_argument("--method", choices=METHODS, default="distance")
-    ap.add_argument("--out", required=True, help="the stylized take (format by extension)")
-    ap.add_argument("--report", help="write the report JSON here")
-    ap.add_argument("--plot", help="write a before/after PNG here")
-    ap.add_argument(
-        "--couple",
-        action="append",
-        default=[],
-        metavar="A,B[,C]",
-        help='channels that share key times (repeatable), or "auto" for left/right pairs',
-    )
-    ap.add_argument("--jobs", "-j", type=int, default=1, help="stylize channels in this many processes")
-    g = ap.add_argument_group("matching")
-    g.add_argument("-k", type=int, default=d.k, help="minimum keys per example segment")
-    g.add_argument("--split", choices=("salient", "middle"), default=d.split)
-    g.add_argument("--scales", type=float, nargs="+", default=list(d.scales), help="Keogh ScalingFactors")
-    g.add_argument("--threshold", type=float, help="acceptance threshold (default: per method)")
-    g.add_argument("--search", choices=("best", "first"), default=d.search)
-    g.add_argument("--amplitude", choices=("keep", "fit"), help="default: keep (distance), fit (sax, hmm)")
-    g.add_argument(
-        "--gap-tolerance",
-        type=_tolerance,
-        default=d.gap_tolerance,
-        help="fraction of range a gap bridge may stray before a key is added, or none",
-    )
-    g.add_argument(
-        "--bounds",
-        type=lambda x: None if x.lower() == "none" else x,
-        default=d.bounds,
-        choices=("auto", None),
-        help="auto: keep blendshape keys within [0, 1]; none",
-    )
-    g.add_argument(
-        "--reject",
-        type=_tolerance,
-        default=d.reject,
-        help="drop matches straying more than this fraction of the range (RMS), or none",
-    )
-    g.add_argument(
-        "--overshoot",
-        type=_tolerance,
-        default=d.overshoot,
-        help="shorten handles overshooting by more than this fraction of the range, or none",
-    )
-    g.add_argument(
-        "--min-range",
-        type=float,
-        default=d.min_range,
-        help="channels moving less than this (channel units) are bridged, not matched",
-    )
-    g.add_argument("--smooth-frames", type=int, default=d.smooth_frames)
-    g.add_argument("--emotion", help="use only examples of this emotion")
-    g.add_argument("--any-channel", action="store_true", help="match every example curve on every channel")
-    g.add_argument("--skip-short", action="store_true", help="skip example curves with fewer than k keys")
-    g.add_argument("--offset", choices=("mean", "start", "none"), default=d.offset, help="distance only")
-    g.add_argument("--alphabet", type=int, default=d.alphabet, help="SAX alphabet size (3..10)")
-    g.add_argument("--paa", "-w", type=int, default=d.paa, help="SAX PAA segments w")
-    g.add_argument("--band", type=int, default=d.band, help="HMM: largest jump per node")
-    g.add_argument("--hmm-step", type=int, default=d.hmm_step, help="HMM: motion frames per node")
-    g.add_argument("--feature-frames", type=float, default=d.feature_frames, help="HMM: h in phi")
-    g.add_argument("--lam", type=float, help="HMM: lambda (default: the paper's length ratio)")
-    return ap
 
 
 def main_stylize(argv: list[str] | None = None) -> int:
