@@ -76,3 +76,23 @@ def test_float32_costs_agree_with_float64():
     end = int(np.argmin(c64[0]))
     assert int(np.argmin(c32[0])) == end and list(b32(0, end)) == list(b64(0, end))
     assert s32[0][end] == s64[0][end]
+
+
+def test_a_bound_drops_only_chains_that_cannot_come_within_it():
+    rng = np.random.default_rng(21)
+    phi_p, p, _, _ = _random_problem(rng, 60, 2)
+    chains = [_random_problem(rng, 60, int(rng.integers(3, 20))) for _ in range(8)]
+    phi_q, q = [c[2] for c in chains], [c[3] for c in chains]
+    lam = rng.uniform(0.5, 2, size=8)
+    free, fs, fb = hmm.viterbi_batch(phi_p, p, phi_q, q, lam, band=4)
+    best = np.array([c.min() for c in free])
+    bound = np.where(np.arange(8) % 2 == 0, best * 1.01, best * 0.9)  # even chains can meet it, odd cannot
+    cost, start, back = hmm.viterbi_batch(phi_p, p, phi_q, q, lam, band=4, bound=bound)
+    for s in range(8):
+        if s % 2 == 0:
+            np.testing.assert_array_equal(cost[s], free[s])
+            ok = np.flatnonzero(free[s] <= bound[s])
+            assert ok.size and all(start[s][e] == fs[s][e] for e in ok)
+            assert all(list(back(s, int(e))) == list(fb(s, int(e))) for e in ok)
+        else:
+            assert not np.any(cost[s] <= bound[s])

@@ -67,6 +67,7 @@ def viterbi_batch(
     band: int,
     dtype: type = np.float64,
     breaks: NDArray[np.bool_] | None = None,
+    bound: NDArray[np.float64] | None = None,
 ):
     """Min-cost Viterbi for several chains against one motion curve, band-limited.
 
@@ -81,6 +82,13 @@ def viterbi_batch(
     dtype : float type of the cost arrays; :func:`profiles` uses float32 (a
         fifth faster, same matches on the real take; the cost per node is
         then good to ~1e-6 relative), the exactness tests float64.
+    bound : (S,) optional; the largest path cost of interest per chain.  A
+        chain is dropped as soon as no path can end within it: every state's
+        cost so far plus the smallest emission of each node still to come
+        (transitions cost >= 0) exceeds ``bound`` (with a 1e-4 relative
+        margin for rounding).  Its costs are then all ``inf``; the costs,
+        starts and paths of every chain still running are those without a
+        bound, exactly.
 
     Returns
     -------
@@ -101,12 +109,27 @@ def viterbi_batch(
         DQ[r, 1 : lens[r]] = lam[s] * np.abs(np.diff(q[s]))
     P0, P1, P2 = (phi_p[:, c][None, :].astype(dtype) for c in range(3))
 
-    def emission(i: int, a: int) -> NDArray[np.float64]:
-        # ||phi_q(i) - phi_p(j)|| for the a running chains and every frame j
-        e = (P0 - PQ[:a, i, 0, None]) ** 2
-        e += (P1 - PQ[:a, i, 1, None]) ** 2
-        e += (P2 - PQ[:a, i, 2, None]) ** 2
+    def emission(i: int, rows: slice | NDArray[np.int64]) -> NDArray[np.float64]:
+        # ||phi_q(i) - phi_p(j)|| for the running chains and every frame j
+        e = (P0 - PQ[rows, i, 0, None]) ** 2
+        e += (P1 - PQ[rows, i, 1, None]) ** 2
+        e += (P2 - PQ[rows, i, 2, None]) ** 2
         return np.sqrt(e)
+
+    limit = None
+    emitted = None  # with a bound: every node's emissions at once, (S, nmax, M)
+    if bound is not None:
+        emitted = (P0[:, None, :] - PQ[:, :, 0, None]) ** 2
+        emitted += (P1[:, None, :] - PQ[:, :, 1, None]) ** 2
+        emitted += (P2[:, None, :] - PQ[:, :, 2, None]) ** 2
+        np.sqrt(emitted, out=emitted)
+        # lower bound of what nodes i+1.. still add: each node's smallest emission
+        emin = emitted.min(axis=2).astype(float)
+        emin[np.arange(nmax)[None, :] >= lens[:, None]] = 0.0
+        rest = np.cumsum(emin[:, ::-1], axis=1)[:, ::-1]
+        rest = np.concatenate([rest[:, 1:], np.zeros((S, 1))], axis=1)
+        b = np.asarray(bound, dtype=float)[order][:, None]
+        limit = b * (1.0 + 1e-4) + 1e-12 - rest * (1.0 - 1e-4)
 
     jumps = [np.abs(p[d:] - p[:-d])[None, :].astype(dtype) for d in range(1, min(band, m - 1) + 1)]
     if breaks is not None and breaks.any():
@@ -114,18 +137,38 @@ def viterbi_batch(
         for d in range(1, len(jumps) + 1):
             crossed = cb[d:] - cb[:-d] > 0
             jumps[d - 1] = np.where(crossed[None, :], np.inf, jumps[d - 1]).astype(dtype)
-    cost = emission(0, S)
+    cost = emission(0, slice(0, S)) if emitted is None else emitted[:, 0].copy()
     start = np.tile(np.arange(m, dtype=np.int32), (S, 1))
     backs: list[NDArray[np.int16]] = []
-    cost_out: list[NDArray[np.float64]] = [np.empty(0)] * S
-    start_out: list[NDArray[np.int64]] = [np.empty(0, dtype=np.int64)] * S
-    active = S
+    back_rows: list[NDArray[np.int64] | None] = []  # rows of backs[i] when chains were dropped
+    dead_cost = np.full(m, np.inf)
+    cost_out: list[NDArray[np.float64]] = [dead_cost] * S
+    start_out: list[NDArray[np.int64]] = [np.zeros(m, dtype=np.int64)] * S
+    rows = np.arange(S)  # sorted-order rows still running, ascending (so longest first)
+    pruned = False  # rows is then an index array, not a prefix
+
+    def prune(i: int) -> None:
+        nonlocal cost, start, rows, pruned
+        live = cost.min(axis=1) <= limit[rows, i]
+        if not live.all():
+            cost, start, rows = cost[live], start[live], rows[live]
+            pruned = True
+
+    if limit is not None:
+        prune(0)
     for i in range(1, nmax):
-        while lens[active - 1] <= i:  # chains that ended at node i - 1
-            active -= 1
-            cost_out[active], start_out[active] = cost[active], start[active]
-        cost, start = cost[:active], start[:active]
-        dq = DQ[:active, i, None]
+        ended = lens[rows] <= i  # chains that ended at node i - 1 (a suffix of rows)
+        if ended.any():
+            for c, r in enumerate(rows):
+                if ended[c]:
+                    cost_out[r], start_out[r] = cost[c], start[c]
+            keep = ~ended
+            cost, start, rows = cost[keep], start[keep], rows[keep]
+        if rows.size == 0:
+            break
+        active = rows.size
+        sel: slice | NDArray[np.int64] = rows if pruned else slice(0, active)
+        dq = DQ[sel, i, None]
         best = np.full((active, m), np.inf, dtype=dtype)
         arg = np.zeros((active, m), dtype=np.int16)
         for d in range(len(jumps), 0, -1):  # longest jump first: it keeps ties
@@ -134,12 +177,15 @@ def viterbi_batch(
             better = cand < best[:, d:]
             np.copyto(best[:, d:], cand, where=better)
             arg[:, d:][better] = d
-        cost = best + emission(i, active)
+        cost = best + (emission(i, sel) if emitted is None else emitted[sel, i])
         src = np.arange(m)[None, :] - arg
         start = np.take_along_axis(start, src, axis=1)
         backs.append(arg)
-    for r in range(active):
-        cost_out[r], start_out[r] = cost[r], start[r]
+        back_rows.append(rows.copy() if pruned else None)
+        if limit is not None:
+            prune(i)
+    for c, r in enumerate(rows):
+        cost_out[r], start_out[r] = cost[c], start[c]
 
     inv = np.empty(S, dtype=np.int64)
     inv[order] = np.arange(S)
@@ -150,7 +196,9 @@ def viterbi_batch(
         states = np.empty(n, dtype=np.int64)
         states[-1] = end
         for i in range(n - 1, 0, -1):
-            states[i - 1] = states[i] - int(backs[i - 1][r, states[i]])
+            br = back_rows[i - 1]
+            c = r if br is None else int(np.searchsorted(br, r))
+            states[i - 1] = states[i] - int(backs[i - 1][c, states[i]])
         return states
 
     return [cost_out[inv[s]] for s in range(S)], [start_out[inv[s]] for s in range(S)], back
@@ -165,6 +213,7 @@ def profiles(
     feature_frames: float = 6.0,
     lam: float | None = None,
     free: NDArray[np.bool_] | None = None,
+    threshold: float | None = None,
     **_: object,
 ) -> list[Profile]:
     """Viterbi profiles: for every query and end frame, the best path's cost per node / range.
@@ -173,7 +222,11 @@ def profiles(
     scaling); others are matched too if given.  ``free`` (optional, one
     bool per edge between frames) says which edges are still uncovered:
     the chain is then solved on the uncovered runs only, so every path it
-    returns can still be accepted, at a fraction of the cost.
+    returns can still be accepted, at a fraction of the cost.  With
+    ``threshold`` (the coverage's), a chain no path of which can come within
+    it is dropped early (``bound`` of :func:`viterbi_batch`): its distances
+    are then ``inf`` instead of values above the threshold, which the
+    coverage could not accept anyway.
     """
     if band < 1 or hmm_step < 1:
         raise ToonfaceError(f"HMM: band ({band}) and hmm_step ({hmm_step}) must be at least 1")
@@ -204,8 +257,11 @@ def profiles(
         if states.size < 2:
             return []
         breaks = ~(free[states[:-1]] & (np.diff(states) == 1))
+    bound = None
+    if threshold is not None:
+        bound = np.array([threshold * len(ix) * motion.range for ix in nodes])
     cost, start, back = viterbi_batch(
-        phi_p[states], motion.smooth[states], phi_q, qv, np.array(lams), band, np.float32, breaks
+        phi_p[states], motion.smooth[states], phi_q, qv, np.array(lams), band, np.float32, breaks, bound
     )
     out = []
     for s, qq in enumerate(queries):
