@@ -40,6 +40,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from stylize.errors import ToonfaceError
 from stylize.matchers import MotionCurve, Profile, Query
@@ -117,14 +118,11 @@ def viterbi_batch(
         return np.sqrt(e)
 
     limit = None
-    emitted = None  # with a bound: every node's emissions at once, (S, nmax, M)
     if bound is not None:
-        emitted = (P0[:, None, :] - PQ[:, :, 0, None]) ** 2
-        emitted += (P1[:, None, :] - PQ[:, :, 1, None]) ** 2
-        emitted += (P2[:, None, :] - PQ[:, :, 2, None]) ** 2
-        np.sqrt(emitted, out=emitted)
-        # lower bound of what nodes i+1.. still add: each node's smallest emission
-        emin = emitted.min(axis=2).astype(float)
+        # lower bound of what nodes i+1.. still add: each node's smallest emission, its
+        # nearest motion feature (k-d tree on the very float values the costs use)
+        tree = cKDTree(np.concatenate([P0, P1, P2]).T.astype(float))
+        emin = tree.query(PQ.reshape(-1, 3).astype(float))[0].reshape(S, nmax)
         emin[np.arange(nmax)[None, :] >= lens[:, None]] = 0.0
         rest = np.cumsum(emin[:, ::-1], axis=1)[:, ::-1]
         rest = np.concatenate([rest[:, 1:], np.zeros((S, 1))], axis=1)
@@ -137,7 +135,7 @@ def viterbi_batch(
         for d in range(1, len(jumps) + 1):
             crossed = cb[d:] - cb[:-d] > 0
             jumps[d - 1] = np.where(crossed[None, :], np.inf, jumps[d - 1]).astype(dtype)
-    cost = emission(0, slice(0, S)) if emitted is None else emitted[:, 0].copy()
+    cost = emission(0, slice(0, S))
     start = np.tile(np.arange(m, dtype=np.int32), (S, 1))
     backs: list[NDArray[np.int16]] = []
     back_rows: list[NDArray[np.int64] | None] = []  # rows of backs[i] when chains were dropped
@@ -156,33 +154,42 @@ def viterbi_batch(
 
     if limit is not None:
         prune(0)
+    cols = np.arange(m)
+    D = len(jumps)
     for i in range(1, nmax):
-        ended = lens[rows] <= i  # chains that ended at node i - 1 (a suffix of rows)
-        if ended.any():
-            for c, r in enumerate(rows):
-                if ended[c]:
-                    cost_out[r], start_out[r] = cost[c], start[c]
-            keep = ~ended
-            cost, start, rows = cost[keep], start[keep], rows[keep]
         if rows.size == 0:
             break
+        if lens[rows[-1]] <= i:  # chains that ended at node i - 1 (a suffix of rows)
+            ended = lens[rows] <= i
+            for c in np.flatnonzero(ended):
+                cost_out[rows[c]], start_out[rows[c]] = cost[c], start[c]
+            keep = ~ended
+            cost, start, rows = cost[keep], start[keep], rows[keep]
+            if rows.size == 0:
+                break
         active = rows.size
         sel: slice | NDArray[np.int64] = rows if pruned else slice(0, active)
         dq = DQ[sel, i, None]
         best = np.full((active, m), np.inf, dtype=dtype)
         arg = np.zeros((active, m), dtype=np.int16)
-        for d in range(len(jumps), 0, -1):  # longest jump first: it keeps ties
-            cand = np.abs(jumps[d - 1] - dq)
-            cand += cost[:, :-d]
-            better = cand < best[:, d:]
-            np.copyto(best[:, d:], cand, where=better)
-            arg[:, d:][better] = d
-        cost = best + (emission(i, sel) if emitted is None else emitted[sel, i])
-        src = np.arange(m)[None, :] - arg
-        start = np.take_along_axis(start, src, axis=1)
+        cand = np.empty((active, m), dtype=dtype)
+        better = np.empty((active, m), dtype=bool)
+        for d in range(D, 0, -1):  # longest jump first: it keeps ties
+            c, bt = cand[:, d:], better[:, d:]
+            np.subtract(jumps[d - 1], dq, out=c)
+            np.abs(c, out=c)
+            c += cost[:, :-d]
+            np.less(c, best[:, d:], out=bt)
+            np.copyto(best[:, d:], c, where=bt)
+            np.copyto(arg[:, d:], d, where=bt)
+        best += emission(i, sel)
+        cost = best
+        src = cols - arg
+        src += (np.arange(active) * m)[:, None]
+        start = np.take(start, src)
         backs.append(arg)
-        back_rows.append(rows.copy() if pruned else None)
-        if limit is not None:
+        back_rows.append(rows if pruned else None)
+        if limit is not None and (i % 4 == 0 or i == nmax - 1):
             prune(i)
     for c, r in enumerate(rows):
         cost_out[r], start_out[r] = cost[c], start[c]
