@@ -37,6 +37,7 @@ Threshold scale: path cost per node divided by the channel's range.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -48,6 +49,11 @@ from stylize.matchers import MotionCurve, Profile, Query
 
 def node_indices(span: int, step: int) -> NDArray[np.int64]:
     """Sample indices (0..span) of the chain nodes, about one every ``step`` frames, both ends in."""
+    return _node_indices(int(span), int(step)).copy()
+
+
+@lru_cache(maxsize=4096)
+def _node_indices(span: int, step: int) -> NDArray[np.int64]:
     n = max(2, int(np.ceil(span / step)) + 1)
     return np.round(np.linspace(0, span, n)).astype(np.int64)
 
@@ -242,14 +248,23 @@ def profiles(
     h = float(feature_frames)
     phi_p = features(motion.smooth, motion.slope, motion.curvature, h)
     p_step = float(np.sqrt(np.mean(np.diff(motion.smooth) ** 2)))
-    nodes, phi_q, qv, lams = [], [], [], []
+    S = len(queries)
+    nodes: list[NDArray[np.int64]] = [np.empty(0, dtype=np.int64)] * S
+    phi_q: list[NDArray[np.float64]] = [np.empty((0, 3))] * S
+    qv: list[NDArray[np.float64]] = [np.empty(0)] * S
+    by_span: dict[int, list[int]] = {}
+    for s, qq in enumerate(queries):
+        by_span.setdefault(qq.span, []).append(s)
+    for span, group in by_span.items():  # queries of one span together: one gradient each
+        Q = np.stack([queries[s].q for s in group])
+        d1 = np.gradient(Q, axis=1)
+        d2 = np.gradient(d1, axis=1)
+        idx = node_indices(span, hmm_step)
+        F = features(Q[:, idx], d1[:, idx], d2[:, idx], h)
+        for row, s in enumerate(group):
+            nodes[s], phi_q[s], qv[s] = idx, F[row], Q[row, idx]
+    lams = []
     for qq in queries:
-        idx = node_indices(qq.span, hmm_step)
-        d1 = np.gradient(qq.q)
-        d2 = np.gradient(d1)
-        nodes.append(idx)
-        phi_q.append(features(qq.q, d1, d2, h)[idx])
-        qv.append(qq.q[idx])
         qs = qq.segment.curve_step_rms
         lams.append(lam if lam is not None else (p_step / qs if qs > 0 and p_step > 0 else 1.0))
     ends = np.arange(motion.n)
