@@ -59,15 +59,35 @@ class Coverage:
         return int((ends - starts).max()) if starts.size else 0
 
     def offer(self, profiles: Sequence[Profile]) -> None:
-        """Consider the profiles in order (consecutive ones of one segment form a group)."""
+        """Consider the profiles in order (consecutive ones of one segment form a group).
+
+        A profile with no eligible span now has none later either (coverage
+        only grows), so the groups without any are found for all profiles at
+        once and skipped.
+        """
+        if not profiles:
+            return
+        hopeful = self._eligible_any(profiles)
         i = 0
         while i < len(profiles) and not self.done:
             seg = profiles[i].query.segment
-            group = []
-            while i < len(profiles) and profiles[i].query.segment is seg:
-                group.append(profiles[i])
-                i += 1
-            self._offer_group(group)
+            j = i
+            while j < len(profiles) and profiles[j].query.segment is seg:
+                j += 1
+            if hopeful[i:j].any():
+                self._offer_group(list(profiles[i:j]))
+            i = j
+
+    def _eligible_any(self, profiles: Sequence[Profile]) -> np.ndarray:
+        """Per profile: does any span have an uncovered interior and a distance within the threshold?"""
+        sizes = np.array([pr.dist.size for pr in profiles])
+        dist = np.concatenate([pr.dist for pr in profiles])
+        starts = np.concatenate([pr.starts for pr in profiles])
+        ends = np.concatenate([pr.ends for pr in profiles])
+        ok = (dist <= self.threshold) & (self.cs[ends] - self.cs[starts] == 0)
+        c = np.concatenate([[0], np.cumsum(ok)])
+        edges = np.concatenate([[0], np.cumsum(sizes)])
+        return c[edges[1:]] - c[edges[:-1]] > 0
 
     def _offer_group(self, group: list[Profile]) -> None:
         cs, threshold = self.cs, self.threshold
