@@ -28,7 +28,6 @@ from collections.abc import Sequence
 from typing import Literal
 
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import NDArray
 
 from stylize.errors import ToonfaceError
@@ -56,13 +55,20 @@ def sliding_dots(p: NDArray[np.float64], qs: Sequence[NDArray[np.float64]]) -> l
         if m * len(idx) < 4 * np.log2(n) * 8 and m > 64:
             long_ones.extend(idx)
             continue
-        win = sliding_window_view(p, m)
+        win = _windows(p, m)
         d = np.stack([qs[i] for i in idx]) @ win.T
         for row, i in enumerate(idx):
             out[i] = d[row]
     for i, d in zip(long_ones, _fft_dots(p, [qs[i] for i in long_ones]), strict=True):
         out[i] = d
     return out  # type: ignore[return-value]
+
+
+def _windows(p: NDArray[np.float64], m: int) -> NDArray[np.float64]:
+    """Every length-``m`` window of ``p`` as rows: ``sliding_window_view`` without its checks."""
+    p = np.ascontiguousarray(p)
+    s = p.strides[0]
+    return np.ndarray((p.size - m + 1, m), dtype=p.dtype, buffer=p, strides=(s, s))
 
 
 def _fft_dots(p: NDArray[np.float64], qs: Sequence[NDArray[np.float64]]) -> list[NDArray[np.float64]]:
@@ -92,13 +98,27 @@ def sse_profiles(
 ) -> list[NDArray[np.float64]]:
     """SSE of each query against every window of ``p``, given the sliding dot products.
 
-    All queries at once on a padded (queries x starts) array: window sums by
-    cumulative sums, then ``||q||^2 + ||p_r||^2 - 2 q . p_r`` with the chosen
-    offset removed from both (module docstring).
+    All queries at once on a padded (queries x starts) array
+    (:func:`sse_matrix`), one row per query.
+    """
+    if not qs:
+        return []
+    sse = sse_matrix(p, qs, dots, offset)
+    return [sse[i, : p.size - q.size + 1] for i, q in enumerate(qs)]
+
+
+def sse_matrix(
+    p: NDArray[np.float64],
+    qs: Sequence[NDArray[np.float64]],
+    dots: Sequence[NDArray[np.float64]],
+    offset: Offset,
+) -> NDArray[np.float64]:
+    """(queries x starts) SSE array, padded past each query's last start.
+
+    Window sums by cumulative sums, then ``||q||^2 + ||p_r||^2 - 2 q . p_r``
+    with the chosen offset removed from both (module docstring).
     """
     n, b = p.size, len(qs)
-    if b == 0:
-        return []
     m = np.array([q.size for q in qs])
     r = np.arange(n)[None, :]
     valid = r <= (n - m)[:, None]
@@ -125,8 +145,7 @@ def sse_profiles(
         asq = qsq - 2 * q0 * qsum + mm * q0 * q0
         pr = p[rr]
         sse = asq + s2 - 2 * pr * s1 + mm * pr * pr - 2 * (dot - q0 * s1 - pr * asum)
-    sse = np.maximum(sse, 0.0)
-    return [sse[i, : n - m[i] + 1] for i in range(b)]
+    return np.maximum(sse, 0.0)
 
 
 def profiles(
@@ -151,10 +170,13 @@ def profiles(
     p = motion.p
     qs = [qq.q for qq in queries]
     out = []
+    every = np.arange(p.size)
     for b in range(0, len(qs), _BATCH):
         chunk = qs[b : b + _BATCH]
-        sses = sse_profiles(p, chunk, sliding_dots(p, chunk), offset)
-        for qq, sse in zip(queries[b : b + _BATCH], sses, strict=True):
-            starts = np.arange(sse.size)
-            out.append(Profile(qq, starts, starts + qq.span, np.sqrt(sse / qq.m) / motion.range))
+        sse = sse_matrix(p, chunk, sliding_dots(p, chunk), offset)
+        m = np.array([q.size for q in chunk])
+        dist = np.sqrt(sse / m[:, None]) / motion.range  # one sqrt for the whole batch
+        for row, qq in enumerate(queries[b : b + _BATCH]):
+            starts = every[: p.size - qq.m + 1]
+            out.append(Profile(qq, starts, starts + qq.span, dist[row, : starts.size]))
     return out
