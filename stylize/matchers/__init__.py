@@ -158,11 +158,17 @@ def make_queries(
         else:
             made = tables[key]
         _, grid, table = made
-        times = [plan[i][0].sample_times(plan[i][1]) + plan[i][0].origin for i in idx]
-        flat = np.interp(np.concatenate(times), grid, table)
-        cuts = np.cumsum([t.size for t in times])[:-1]
-        for i, v in zip(idx, np.split(flat, cuts), strict=True):
-            values[i] = v
+        # every query's sample times at once: i * duration / span + origin (sample_times)
+        spans = np.array([plan[i][1] for i in idx])
+        step = np.array([plan[i][0].duration for i in idx]) / spans
+        origin = np.array([plan[i][0].origin for i in idx])
+        sizes = spans + 1
+        ends = np.cumsum(sizes)
+        which = np.repeat(np.arange(len(idx)), sizes)
+        local = np.arange(int(ends[-1])) - np.repeat(ends - sizes, sizes)
+        flat = np.interp(local * step[which] + origin[which], grid, table)
+        for i, a, b in zip(idx, ends - sizes, ends, strict=True):
+            values[i] = flat[a:b]
     out: list[Query] = []
     for (seg, span), v in zip(plan, values, strict=True):
         own = seg.duration / seg.fps * motion_fps
