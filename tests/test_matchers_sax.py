@@ -67,3 +67,15 @@ def test_mindist_lower_bounds_the_znormalized_distance(seed, n, w, a):
     zx, zy = naive.znorm(list(x), 1e-9), naive.znorm(list(y), 1e-9)
     ed = math.sqrt(sum((u - v) ** 2 for u, v in zip(zx, zy, strict=True)))
     assert md <= ed + 1e-9
+
+
+def test_window_words_of_many_lengths_equal_one_length_at_a_time():
+    rng = np.random.default_rng(31)
+    p = np.cumsum(rng.normal(size=90))
+    p[40:50] = p[40]  # a hold: flat windows
+    ms = [4, 7, 12, 30, 90]
+    for m, (words, mean, sd) in zip(ms, sax.window_words_many(p, ms, 4, 6, 0.05), strict=True):
+        ref_words, ref_mean, ref_sd = sax.window_words(p, m, 4, 6, 0.05, stats=True)
+        np.testing.assert_array_equal(words, ref_words)
+        np.testing.assert_array_equal(mean, ref_mean)
+        np.testing.assert_array_equal(sd, ref_sd)

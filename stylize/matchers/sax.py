@@ -32,7 +32,6 @@ from collections.abc import Sequence
 from functools import lru_cache
 
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import NDArray
 from scipy.stats import norm
 
@@ -116,6 +115,36 @@ def window_words(p: NDArray[np.float64], m: int, w: int, alphabet: int, flat: fl
     return (words, mean, sd) if stats else words
 
 
+def window_words_many(
+    p: NDArray[np.float64], ms: Sequence[int], w: int, alphabet: int, flat: float
+) -> list[tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]]:
+    """:func:`window_words` ``(words, means, sds)`` for several window lengths in one pass.
+
+    The same arithmetic on a padded (lengths x starts) array, element for
+    element, so each result equals ``window_words(p, m, ..., stats=True)``.
+    """
+    n = p.size
+    m = np.asarray(ms, dtype=np.int64)
+    c = np.concatenate([[0.0], np.cumsum(p)])
+    c2 = np.concatenate([[0.0], np.cumsum(p * p)])
+    r = np.arange(n - int(m.min()) + 1)[None, :]
+    rr = np.where(r <= (n - m)[:, None], r, 0)
+    rm = rr + m[:, None]
+    mean = (c[rm] - c[rr]) / m[:, None]
+    sd = np.sqrt(np.maximum((c2[rm] - c2[rr]) / m[:, None] - mean * mean, 0.0))
+    edges = rr[:, :, None] + np.arange(w + 1)[None, None, :] * (m / w)[:, None, None]
+    cells = np.diff(_cum_at(c, p, edges), axis=2) * (w / m)[:, None, None]
+    flat_win = sd < flat
+    z = (cells - mean[:, :, None]) / np.where(flat_win, 1.0, sd)[:, :, None]
+    z[flat_win] = 0.0
+    words = np.searchsorted(breakpoints(alphabet), z, side="right")
+    out = []
+    for k, mk in enumerate(m):
+        nwin = n - int(mk) + 1
+        out.append((words[k, :nwin], mean[k, :nwin], sd[k, :nwin]))
+    return out
+
+
 def mindist(
     word_q: NDArray[np.int64], words: NDArray[np.int64], n: int, alphabet: int
 ) -> NDArray[np.float64]:
@@ -158,12 +187,15 @@ def profiles(
             raise ToonfaceError(f"SAX: w={paa} PAA segments is more than the {qq.m} samples of a segment")
         by_m.setdefault(qq.m, []).append(i)
     out: list[Profile | None] = [None] * len(queries)
+    missing = [m for m in by_m if ("sax", m, paa, alphabet, flat) not in cache]
+    if missing:  # the windows' words of every new length at once
+        for m, ww in zip(missing, window_words_many(p, missing, paa, alphabet, flat), strict=True):
+            cache[("sax", m, paa, alphabet, flat)] = ww
+    pc = np.ascontiguousarray(p)
     for m, idx in by_m.items():
-        key = ("sax", m, paa, alphabet, flat)
-        if key not in cache:
-            cache[key] = window_words(p, m, paa, alphabet, flat, stats=True)
-        words, mu, sd = cache[key]
-        win = sliding_window_view(p, m)
+        words, mu, sd = cache[("sax", m, paa, alphabet, flat)]
+        # every length-m window as a row (sliding_window_view without its checks)
+        win = np.ndarray((p.size - m + 1, m), dtype=pc.dtype, buffer=pc, strides=(pc.strides[0],) * 2)
         Q = np.stack([queries[i].q for i in idx])
         qmu, qsd = Q.mean(axis=1, keepdims=True), Q.std(axis=1, keepdims=True)
         qflat = qsd[:, 0] < flat
