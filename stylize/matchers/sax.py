@@ -154,6 +154,26 @@ def mindist(
     return np.sqrt(n / w) * np.sqrt(np.sum(d * d, axis=1))
 
 
+def _sum_sq_cells(
+    table: NDArray[np.float64], qwords: NDArray[np.int64], words: NDArray[np.int64]
+) -> NDArray[np.float64]:
+    """``sum_i dist(q_i, p_i)^2`` of every query word against every window word.
+
+    Below 8 cells numpy's sum over the cell axis adds them in order, so the
+    squared table is gathered and added one cell at a time (no (queries x
+    windows x w) array, same sums); from 8 cells on the plain sum.
+    """
+    w = qwords.shape[1]
+    if w >= 8:
+        cells = table[qwords[:, None, :], words[None, :, :]]
+        return np.sum(cells * cells, axis=2)
+    sq = table * table
+    acc = sq[qwords[:, None, 0], words[None, :, 0]]
+    for k in range(1, w):
+        acc += sq[qwords[:, None, k], words[None, :, k]]
+    return acc
+
+
 def profiles(
     motion: MotionCurve,
     queries: Sequence[Query],
@@ -202,8 +222,7 @@ def profiles(
         ZQ = (Q - qmu) / np.where(qflat[:, None], 1.0, qsd)
         ZQ[qflat] = 0.0
         qwords = np.searchsorted(breakpoints(alphabet), paa_rows(ZQ, paa), side="right")
-        cells = table[qwords[:, None, :], words[None, :, :]]
-        md = np.sqrt(m / paa) * np.sqrt(np.sum(cells * cells, axis=2)) / np.sqrt(m)
+        md = np.sqrt(m / paa) * np.sqrt(_sum_sq_cells(table, qwords, words)) / np.sqrt(m)
         dist = np.full(md.shape, np.inf)
         passed = md <= threshold
         n_pass = int(np.count_nonzero(passed))
