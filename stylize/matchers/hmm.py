@@ -141,7 +141,16 @@ def viterbi_batch(
         for d in range(1, len(jumps) + 1):
             crossed = cb[d:] - cb[:-d] > 0
             jumps[d - 1] = np.where(crossed[None, :], np.inf, jumps[d - 1]).astype(dtype)
-    cost = emission(0, slice(0, S))
+    D = len(jumps)
+    # Costs live in rows padded with D inf columns on the left, so that the cost of the
+    # source state j - d of every jump d is one strided view: V[k, a, j] = cost[a, j - (D - k)].
+    cpad = np.full((S, D + m), np.inf, dtype=dtype)
+    cpad[:, D:] = emission(0, slice(0, S))
+    # jump costs by target state: J[k, 0, j] = |p(j) - p(j - d)| (d = D - k), inf where j < d
+    J = np.full((D, 1, m), np.inf, dtype=dtype)
+    for k in range(D):
+        J[k, 0, D - k :] = jumps[D - k - 1][0]
+    darg = (D - np.arange(D)).astype(np.int16)
     start = np.tile(np.arange(m, dtype=np.int32), (S, 1))
     backs: list[NDArray[np.int16]] = []
     back_rows: list[NDArray[np.int64] | None] = []  # rows of backs[i] when chains were dropped
@@ -152,44 +161,42 @@ def viterbi_batch(
     pruned = False  # rows is then an index array, not a prefix
 
     def prune(i: int) -> None:
-        nonlocal cost, start, rows, pruned
-        live = cost.min(axis=1) <= limit[rows, i]
+        nonlocal cpad, start, rows, pruned
+        live = cpad[:, D:].min(axis=1) <= limit[rows, i]
         if not live.all():
-            cost, start, rows = cost[live], start[live], rows[live]
+            cpad, start, rows = cpad[live], start[live], rows[live]
             pruned = True
 
     if limit is not None:
         prune(0)
     cols = np.arange(m)
-    D = len(jumps)
+    item = cpad.itemsize
     for i in range(1, nmax):
         if rows.size == 0:
             break
         if lens[rows[-1]] <= i:  # chains that ended at node i - 1 (a suffix of rows)
             ended = lens[rows] <= i
             for c in np.flatnonzero(ended):
-                cost_out[rows[c]], start_out[rows[c]] = cost[c], start[c]
+                cost_out[rows[c]], start_out[rows[c]] = cpad[c, D:], start[c]
             keep = ~ended
-            cost, start, rows = cost[keep], start[keep], rows[keep]
+            cpad, start, rows = cpad[keep], start[keep], rows[keep]
             if rows.size == 0:
                 break
         active = rows.size
         sel: slice | NDArray[np.int64] = rows if pruned else slice(0, active)
         dq = DQ[sel, i, None]
-        best = np.full((active, m), np.inf, dtype=dtype)
-        arg = np.zeros((active, m), dtype=np.int16)
-        cand = np.empty((active, m), dtype=dtype)
-        better = np.empty((active, m), dtype=bool)
-        for d in range(D, 0, -1):  # longest jump first: it keeps ties
-            c, bt = cand[:, d:], better[:, d:]
-            np.subtract(jumps[d - 1], dq, out=c)
-            np.abs(c, out=c)
-            c += cost[:, :-d]
-            np.less(c, best[:, d:], out=bt)
-            np.copyto(best[:, d:], c, where=bt)
-            np.copyto(arg[:, d:], d, where=bt)
-        best += emission(i, sel)
-        cost = best
+        V = np.ndarray((D, active, m), dtype=dtype, buffer=cpad, strides=(item, cpad.strides[0], item))
+        cand = np.subtract(J, dq[None])
+        np.abs(cand, out=cand)
+        cand += V
+        best = cand.min(axis=0)
+        # the first minimum is the longest jump: ties keep it, as the reference does
+        arg = darg[cand.argmin(axis=0)]
+        arg[~(best < np.inf)] = 0
+        nxt = np.empty((active, D + m), dtype=dtype)
+        nxt[:, :D] = np.inf
+        np.add(best, emission(i, sel), out=nxt[:, D:])
+        cpad = nxt
         src = cols - arg
         src += (np.arange(active) * m)[:, None]
         start = np.take(start, src)
@@ -198,7 +205,7 @@ def viterbi_batch(
         if limit is not None and (i % 4 == 0 or i == nmax - 1):
             prune(i)
     for c, r in enumerate(rows):
-        cost_out[r], start_out[r] = cost[c], start[c]
+        cost_out[r], start_out[r] = cpad[c, D:], start[c]
 
     inv = np.empty(S, dtype=np.int64)
     inv[order] = np.arange(S)
