@@ -36,8 +36,8 @@ Threshold scale: path cost per node divided by the channel's range.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
-from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,7 +52,7 @@ def node_indices(span: int, step: int) -> NDArray[np.int64]:
     return _node_indices(int(span), int(step)).copy()
 
 
-@lru_cache(maxsize=4096)
+@functools.lru_cache(maxsize=4096)
 def _node_indices(span: int, step: int) -> NDArray[np.int64]:
     n = max(2, int(np.ceil(span / step)) + 1)
     return np.round(np.linspace(0, span, n)).astype(np.int64)
@@ -292,19 +292,20 @@ def profiles(
     cost, start, back = viterbi_batch(
         phi_p[states], motion.smooth[states], phi_q, qv, np.array(lams), band, np.float32, breaks, bound
     )
-    out = []
-    for s, qq in enumerate(queries):
-        n = len(nodes[s])
-        dist = np.full(motion.n, np.inf)
-        dist[states] = cost[s].astype(np.float64) / n / motion.range
-        first = np.zeros(motion.n, dtype=np.int64)
-        first[states] = states[start[s]]
+    nn = np.array([len(ix) for ix in nodes])
+    dist = np.full((len(queries), motion.n), np.inf)
+    dist[:, states] = np.stack(cost).astype(np.float64) / nn[:, None] / motion.range
+    first = np.zeros((len(queries), motion.n), dtype=np.int64)
+    first[:, states] = states[np.stack(start)]
+    pos = np.full(motion.n, -1, dtype=np.int64)
+    pos[states] = np.arange(states.size)
+
+    def path(end: int, s: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        qq = queries[s]
         tau = qq.segment.sample_times(qq.span)[nodes[s]]
-        pos = np.full(motion.n, -1, dtype=np.int64)
-        pos[states] = np.arange(states.size)
+        return tau, states[back(s, int(pos[end]))].astype(float)
 
-        def path(end: int, s: int = s, tau: NDArray[np.float64] = tau, pos=pos, states=states):
-            return tau, states[back(s, int(pos[end]))].astype(float)
-
-        out.append(Profile(qq, first, ends, dist, None, path))
-    return out
+    return [
+        Profile(qq, first[s], ends, dist[s], None, functools.partial(path, s=s))
+        for s, qq in enumerate(queries)
+    ]
