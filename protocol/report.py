@@ -68,6 +68,18 @@ def _load(path: Path) -> Any:
     return json.loads(path.read_text(encoding="utf-8"))
 
 
+def _model_terms(model: Any) -> str:
+    """The rating model's numeric parameters, named as its fields describe them."""
+    parts = []
+    for name, field in type(model).model_fields.items():
+        value = getattr(model, name)
+        if name == "means" or not isinstance(value, int | float) or isinstance(value, bool):
+            continue
+        what = (field.description or name).split(";")[0].split("(")[0].strip()
+        parts.append(f"{what}: {value:g}")
+    return "; ".join(parts)
+
+
 def _simulated(ctx: RunContext, polish: dict[str, Any], audio: list[dict[str, Any]]) -> Section:
     c = ctx.config
     s = Section("What was simulated", "simulated")
@@ -78,10 +90,10 @@ def _simulated(ctx: RunContext, polish: dict[str, Any], audio: list[dict[str, An
         f"{sim.refined_participants} of them ({sim.refined_female} female, "
         f"{sim.refined_participants - sim.refined_female} male) in experiment 2, each running the real "
         "PsychoPy experiment (window, clip playback, trial order, response files) with emulated key presses. "
-        "Their ratings follow the rating model of the [simulation] table (a mean per condition, emotion "
-        "and question chosen to follow the paper's reported means and rankings, a random participant "
-        f"intercept sd {sim.model.participant_sd} and answer noise sd {sim.model.noise_sd}). "
-        "The tables below therefore test the harness, not the method: they show whether the pipeline "
+        "Their ratings follow the rating model of the [simulation] table: a mean per condition, emotion "
+        "and question chosen to follow the paper's reported means and rankings, plus random terms ("
+        + _model_terms(sim.model)
+        + "). The tables below therefore test the harness, not the method: they show whether the pipeline "
         "recovers the effects built into the model."
     )
     refined = ", ".join(f"{r['clip_id']} (from {r['from']})" for r in polish.get("refined", []))
