@@ -38,11 +38,14 @@ def stages() -> list[Stage]:
 
 def preflight(ctx: RunContext) -> None:
     """Every check that needs no work: files exist, channels match, audio files are there."""
+    from stylize.errors import ToonfaceError
+
     stylize_preflight(ctx)
+    rig = ctx.config.render.rig
+    if rig != "toonface-head" and not ctx.resolve(rig).is_file():
+        raise ToonfaceError(f"[render] rig: {rig} not found", path=ctx.config_path)
     a = ctx.config.audio
     if a.source == "files":
-        from stylize.errors import ToonfaceError
-
         for emo in ctx.config.study.emotions:
             if emo not in a.files:
                 raise ToonfaceError(f"[audio] files: no WAV for emotion {emo!r}", path=ctx.config_path)

@@ -117,6 +117,8 @@ def _write_variant(tmp_path: Path, edit) -> Path:
         (lambda t: t.replace('from_mocap = ["jaw*"', 'from_mocap = ["lipCornerPuller", "jaw*"'),
          "'lipCornerPuller' matches no channel"),
         (lambda t: t.replace("participants = 18", "participants = 3"), "exceeds participants"),
+        (lambda t: t.replace('rig = "toonface-head"', 'rig = "my.blend"'), "rig: my.blend not found"),
+        (lambda t: t.replace('source = "espeak-ng"', 'source = "files"'), "no WAV for emotion 'anger'"),
         (lambda t: t + "\n[polish]\nexaggeration = 9\n", "not valid TOML"),
     ],
 )  # fmt: skip
