@@ -183,6 +183,14 @@ def _split_index(
     a, b = lo + k - 1, hi - k + 1  # both children keep at least k keys
     if split == "middle":
         return (lo + hi) // 2 if a <= (lo + hi) // 2 <= b else a
+    if b - a < 32:  # few candidates: plain floats, the same IEEE operations as the array form
+        tl, vl, rise, run = float(t[lo]), float(v[lo]), float(v[hi] - v[lo]), float(t[hi] - t[lo])
+        best, at = -1.0, a
+        for i in range(a, b + 1):
+            dev = abs(float(v[i]) - (vl + rise * (float(t[i]) - tl) / run))
+            if dev > best:  # first of equal deviations: deterministic
+                best, at = dev, i
+        return at
     idx = np.arange(a, b + 1)
     chord = v[lo] + (v[hi] - v[lo]) * (t[idx] - t[lo]) / (t[hi] - t[lo])
     dev = np.abs(v[idx] - chord)

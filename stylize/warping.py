@@ -97,7 +97,19 @@ def _time_mapped(match: Match, t0: float) -> list[Key]:
     rate = np.gradient(f, tau) if tau.size > 2 else np.full(tau.size, (f[-1] - f[0]) / (tau[-1] - tau[0]))
     out = []
     for k, fk, a in zip(keys, f, rate, strict=True):
-        out.append(replace(k, time=t0 + float(fk), in_slope=k.in_slope / a, out_slope=k.out_slope / a))
+        out.append(
+            Key(
+                t0 + float(fk),
+                k.value,
+                k.interpolation,
+                k.in_slope / a,
+                k.out_slope / a,
+                k.in_weight,
+                k.out_weight,
+                k.tangent_type,
+                k.breakdown,
+            )
+        )
     return out
 
 
@@ -131,7 +143,17 @@ def warp_segment(
             g = min(max(g, gain_limits[0]), gain_limits[1])
         c = float(target[s : e + 1].mean() - g * w.mean())
         keys = [
-            replace(k, value=g * k.value + c, in_slope=g * k.in_slope, out_slope=g * k.out_slope)
+            Key(
+                k.time,
+                g * k.value + c,
+                k.interpolation,
+                g * k.in_slope,
+                g * k.out_slope,
+                k.in_weight,
+                k.out_weight,
+                k.tangent_type,
+                k.breakdown,
+            )
             for k in keys
         ]
     length = float(e - s)
@@ -141,12 +163,16 @@ def warp_segment(
     h = d0 + (d1 - d0) * (ft - s) / length
     dh = (d1 - d0) / length
     out = [
-        replace(
-            k,
-            value=k.value + float(hk),
-            in_slope=k.in_slope + dh,
-            out_slope=k.out_slope + dh,
-            tangent_type="aligned",
+        Key(
+            k.time,
+            k.value + float(hk),
+            k.interpolation,
+            k.in_slope + dh,
+            k.out_slope + dh,
+            k.in_weight,
+            k.out_weight,
+            "aligned",
+            k.breakdown,
         )
         for k, hk in zip(keys, h, strict=True)
     ]
