@@ -79,3 +79,12 @@ def test_window_words_of_many_lengths_equal_one_length_at_a_time():
         np.testing.assert_array_equal(words, ref_words)
         np.testing.assert_array_equal(mean, ref_mean)
         np.testing.assert_array_equal(sd, ref_sd)
+
+
+def test_row_mean_and_std_are_numpys_to_the_bit():
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        x = rng.normal(size=(int(rng.integers(1, 9)), int(rng.integers(3, 300)))) * rng.uniform(1e-3, 1e3)
+        mean, sd = sax._mean_std_rows(x)
+        np.testing.assert_array_equal(mean, x.mean(axis=1, keepdims=True))
+        np.testing.assert_array_equal(sd, x.std(axis=1, keepdims=True))

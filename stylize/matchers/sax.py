@@ -88,10 +88,26 @@ def paa_rows(x: NDArray[np.float64], w: int) -> NDArray[np.float64]:
     """:func:`paa_of` of every row of ``x``."""
     n = x.shape[1]
     c = np.concatenate([np.zeros((x.shape[0], 1)), np.cumsum(x, axis=1)], axis=1)
+    j, frac = _paa_edges(n, w)
+    cum = c[:, j] + frac * x[:, j]
+    return np.diff(cum, axis=1) * (w / n)
+
+
+@lru_cache(maxsize=1024)
+def _paa_edges(n: int, w: int) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Where the ``w + 1`` PAA cell edges of a length-``n`` series fall: (sample, fraction past it)."""
     pos = np.arange(w + 1) * (n / w)
     j = np.minimum(np.floor(pos).astype(np.int64), n - 1)
-    cum = c[:, j] + (pos - j)[None, :] * x[:, j]
-    return np.diff(cum, axis=1) * (w / n)
+    return j, (pos - j)[None, :]
+
+
+def _mean_std_rows(x: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``x.mean(axis=1, keepdims=True)``, ``x.std(axis=1, keepdims=True)`` by numpy's own steps, once."""
+    n = x.shape[1]
+    mean = np.add.reduce(x, axis=1, keepdims=True) / n
+    d = x - mean
+    np.multiply(d, d, out=d)
+    return mean, np.sqrt(np.add.reduce(d, axis=1, keepdims=True) / n)
 
 
 def window_words(p: NDArray[np.float64], m: int, w: int, alphabet: int, flat: float, stats: bool = False):
@@ -217,7 +233,7 @@ def profiles(
         # every length-m window as a row (sliding_window_view without its checks)
         win = np.ndarray((p.size - m + 1, m), dtype=pc.dtype, buffer=pc, strides=(pc.strides[0],) * 2)
         Q = np.stack([queries[i].q for i in idx])
-        qmu, qsd = Q.mean(axis=1, keepdims=True), Q.std(axis=1, keepdims=True)
+        qmu, qsd = _mean_std_rows(Q)
         qflat = qsd[:, 0] < flat
         ZQ = (Q - qmu) / np.where(qflat[:, None], 1.0, qsd)
         ZQ[qflat] = 0.0
