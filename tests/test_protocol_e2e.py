@@ -251,3 +251,51 @@ def test_report_renders_in_headless_chromium(quick_run, tmp_path):
     keep = os.environ.get("TOONFACE_KEEP_SCREENSHOT")
     if keep:
         shutil.copyfile(shot, keep)
+
+
+def test_kill_during_the_study_resumes_its_sessions(quick_run, tmp_path):
+    """kill -9 in the middle of the study: finished sessions are kept as they are, the rest resume."""
+    from study.config import load_study_config
+    from study.design import expected_answers
+
+    out, *_ = quick_run
+    run = tmp_path / "run"
+    shutil.copytree(out, run)
+    for s in ("study", "analysis", "report"):
+        shutil.rmtree(run / s)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "protocol", "run", "--quick", "--out", str(run), "-j", "2", "--no-progress"],
+        cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+    )  # fmt: skip
+    data = run / ".study.partial" / "responses" / "data"
+    proto_file = run / ".study.partial" / "protocol.toml"
+    done: dict[str, bytes] = {}
+    deadline = time.time() + 240
+    while time.time() < deadline and proc.poll() is None and not done:
+        if proto_file.is_file() and data.is_dir():
+            want = expected_answers(load_study_config(proto_file).study, "unrefined")
+            for f in data.glob("*session-1_data.csv"):
+                body = f.read_bytes()
+                if body.count(b"\n") >= want + 1:  # header + every answer: a finished session
+                    done[f.name] = body
+        time.sleep(0.05)
+    assert proc.poll() is None and done, "no session finished before the run ended"
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert not (run / "study").exists()
+
+    again = _run(["run", "--quick", "--out", str(run), "-j", "2", "--no-progress"], timeout=400)
+    assert again.returncode == 0, again.stderr[-2000:]
+    st = _status(again.stderr)
+    assert st["stylize"] == st["render"] == "skipped" and st["study"] == "resuming"
+    final = run / "study" / "responses" / "data"
+    for name, body in done.items():
+        assert (final / name).read_bytes() == body  # a finished session is not run again
+    proto = load_study_config(run / "study" / "protocol.toml")
+    cfg = apply_quick(load_config(None)[0])
+    files = sorted(final.glob("*.csv"))
+    assert len(files) == cfg.simulation.participants + cfg.simulation.refined_participants
+    for f in files:
+        df = read_responses(f)
+        assert len(df) == expected_answers(proto.study, df["experiment"].iloc[0])
+        assert not df.duplicated(["block", "trial", "repetition", "question"]).any()
