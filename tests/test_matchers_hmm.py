@@ -96,3 +96,13 @@ def test_a_bound_drops_only_chains_that_cannot_come_within_it():
             assert all(list(back(s, int(e))) == list(fb(s, int(e))) for e in ok)
         else:
             assert not np.any(cost[s] <= bound[s])
+
+
+def test_first_min_is_min_and_first_argmin():
+    rng = np.random.default_rng(8)
+    for d in range(1, 9):
+        c = np.round(rng.normal(size=(d, 4, 23)), 1).astype(np.float32)  # rounded: many ties
+        c[rng.random(c.shape) < 0.2] = np.inf
+        best, first = hmm._first_min(c)
+        np.testing.assert_array_equal(best, c.min(axis=0))
+        np.testing.assert_array_equal(first, c.argmin(axis=0))

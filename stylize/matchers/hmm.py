@@ -65,6 +65,31 @@ def features(
     return np.stack([x, h * dx, h * h * ddx], axis=-1)
 
 
+def _first_min(c: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
+    """``(c.min(axis=0), c.argmin(axis=0))`` for a few rows ``c[k]``, by a knockout of pairs.
+
+    The right one of a pair wins only if strictly smaller, so the first of
+    equal minima wins, as ``argmin``'s does; faster than ``argmin`` over the
+    first axis, which copies the array to a transposed layout.
+    """
+    vals = [c[k] for k in range(c.shape[0])]
+    idx: list[NDArray[np.intp] | int] = list(range(c.shape[0]))
+    while len(vals) > 1:
+        nv, ni = [], []
+        for a in range(0, len(vals) - 1, 2):
+            right = vals[a + 1] < vals[a]
+            nv.append(np.minimum(vals[a], vals[a + 1]))
+            ni.append(np.where(right, idx[a + 1], idx[a]))
+        if len(vals) % 2:
+            nv.append(vals[-1])
+            ni.append(idx[-1])
+        vals, idx = nv, ni
+    first = idx[0]
+    if isinstance(first, int):  # a single row
+        first = np.full(vals[0].shape, first, dtype=np.intp)
+    return np.array(vals[0], copy=True), first
+
+
 def viterbi_batch(
     phi_p: NDArray[np.float64],
     p: NDArray[np.float64],
@@ -189,9 +214,9 @@ def viterbi_batch(
         cand = np.subtract(J, dq[None])
         np.abs(cand, out=cand)
         cand += V
-        best = cand.min(axis=0)
         # the first minimum is the longest jump: ties keep it, as the reference does
-        arg = darg[cand.argmin(axis=0)]
+        best, first = _first_min(cand)
+        arg = darg[first]
         arg[~(best < np.inf)] = 0
         nxt = np.empty((active, D + m), dtype=dtype)
         nxt[:, :D] = np.inf
