@@ -8,7 +8,9 @@ the fast distance, SAX and Viterbi matchers against their naive references
 (tests/naive/) on the same input, as a ratio measured in the same run.
 
 Options: ``--channels N`` channels for the database-size series (default 8),
-``--sizes 1 10 60``, ``--skip-naive``, ``--methods distance sax hmm``.
+``--sizes 1 10 60``, ``--skip-naive``, ``--methods distance sax hmm``,
+``--repeat N`` runs per method on the real take (default 3; best and median
+are printed, since other work on the machine makes single runs noisy).
 """
 
 from __future__ import annotations
@@ -42,19 +44,26 @@ def timed(fn, *a, **kw):
     return out, time.perf_counter() - w, time.process_time() - c
 
 
-def real_take_table(take, db, methods):
+def real_take_table(take, db, methods, repeat):
     print(
         f"\n## Real take ({len(take.curves)} channels, {take.duration:.2f} s at {take.fps:g} fps) "
-        "against the embedded 1-minute database\n"
+        f"against the embedded 1-minute database (best and median of {repeat} runs)\n"
     )
-    print("| method | wall s | CPU s | keys in | keys out | reduction | RMS | max dev | matches |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print(
+        "| method | CPU s best | CPU s median | wall s best | wall s median | keys in | keys out | "
+        "reduction | RMS | max dev | matches |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for m in methods:
-        (_, rep), wall, cpu = timed(stylize, take, db, m)
+        walls, cpus = [], []
+        for _ in range(repeat):
+            (_, rep), wall, cpu = timed(stylize, take, db, m)
+            walls.append(wall)
+            cpus.append(cpu)
         t = rep.total
         print(
-            f"| {m} | {wall:.2f} | {cpu:.2f} | {t.keys_in} | {t.keys_out} | {t.reduction:.1%} | "
-            f"{t.rms:.4f} | {t.max_dev:.3f} | {t.matches} |"
+            f"| {m} | {min(cpus):.2f} | {np.median(cpus):.2f} | {min(walls):.2f} | {np.median(walls):.2f} | "
+            f"{t.keys_in} | {t.keys_out} | {t.reduction:.1%} | {t.rms:.4f} | {t.max_dev:.3f} | {t.matches} |"
         )
 
 
@@ -135,13 +144,14 @@ def main() -> None:
     ap.add_argument("--sizes", nargs="+", type=int, default=[1, 10, 60])
     ap.add_argument("--channels", type=int, default=8)
     ap.add_argument("--skip-naive", action="store_true")
+    ap.add_argument("--repeat", type=int, default=3, help="runs per method on the real take")
     args = ap.parse_args()
     take = read_take(TAKE)
     db = load_database()
     import os
 
     print(f"# stylize benchmark ({os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at start)")
-    real_take_table(take, db, args.methods)
+    real_take_table(take, db, args.methods, args.repeat)
     if not args.skip_naive:
         naive_table(take, db)
     size_table(take, db, args.methods, args.sizes, args.channels)
