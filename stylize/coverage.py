@@ -67,15 +67,17 @@ class Coverage:
         """
         if not profiles:
             return
-        hopeful = self._eligible_any(profiles)
+        hopeful = self._eligible_any(profiles).tolist()
         i = 0
-        while i < len(profiles) and not self.done:
+        done = self.done  # changes only when a group is offered
+        while i < len(profiles) and not done:
             seg = profiles[i].query.segment
             j = i
             while j < len(profiles) and profiles[j].query.segment is seg:
                 j += 1
-            if hopeful[i:j].any():
+            if any(hopeful[i:j]):
                 self._offer_group(list(profiles[i:j]))
+                done = self.done
             i = j
 
     def _eligible_any(self, profiles: Sequence[Profile]) -> np.ndarray:
