@@ -291,6 +291,7 @@ def segment_dictionary(
         Skip example curves with fewer than ``k`` keys instead of raising.
     """
     segs: list[ExampleSegment] = []
+    seconds: list[float] = []  # each segment's ExampleSegment.seconds(), from the key times at hand
     for i, tk in enumerate(database.takes):
         if emotion is not None and tk.meta.get("emotion") != emotion:
             continue
@@ -300,16 +301,17 @@ def segment_dictionary(
         for c in curves:
             if skip_short and len(c) < k:
                 continue
-            segs.extend(
-                segment_curve(
-                    c,
-                    k=k,
-                    split=split,
-                    fps=tk.fps,
-                    source=take_name(tk.meta, f"take {i}"),
-                    motion_fps=motion_fps,
-                )
+            made = segment_curve(
+                c,
+                k=k,
+                split=split,
+                fps=tk.fps,
+                source=take_name(tk.meta, f"take {i}"),
+                motion_fps=motion_fps,
             )
+            t = c.times.tolist()
+            segs.extend(made)
+            seconds.extend((t[s.last] - t[s.first]) / tk.fps for s in made)
     # Longest first (the paper); ties in a stable, reproducible order.
-    segs.sort(key=lambda s: -s.seconds())
-    return segs
+    order = sorted(range(len(segs)), key=lambda j: -seconds[j])
+    return [segs[j] for j in order]
