@@ -41,7 +41,9 @@ def build_parser() -> argparse.ArgumentParser:
     pi.add_argument("--force", action="store_true", help="overwrite existing files")
     pr = sub.add_parser("run", help="run every stage (skipping unchanged ones)")
     pr.add_argument("--config", type=Path, default=None, help="protocol TOML (default: the embedded one)")
-    pr.add_argument("--out", type=Path, default=None, help="run folder (default: out/<protocol name>)")
+    pr.add_argument(
+        "--out", type=Path, default=None, help="run folder (default: out/<protocol name>, --quick: ...-quick)"
+    )
     pr.add_argument("--quick", action="store_true", help="smoke run: short small clips, few participants")
     pr.add_argument("--from", dest="from_stage", choices=STAGE_NAMES, default=None, help="re-run from here")
     pr.add_argument("--executor", default="local", help="local | dask://HOST:PORT (stylize and render)")
@@ -69,7 +71,9 @@ def run(args: argparse.Namespace) -> int:
     parse_executor(args.executor)
     if args.jobs < 1:
         raise ToonfaceError(f"-j {args.jobs}: the number of jobs must be at least 1")
-    out = args.out if args.out is not None else Path("out") / config.name
+    # a smoke run never overwrites the full run's files
+    default_out = Path("out") / (config.name + ("-quick" if args.quick else ""))
+    out = args.out if args.out is not None else default_out
     ctx = RunContext(
         config=config,
         config_path=config_file,
