@@ -38,15 +38,20 @@ OFFSETS = ("mean", "start", "none")
 _BATCH = 256
 
 
-def sliding_dots(p: NDArray[np.float64], qs: Sequence[NDArray[np.float64]]) -> list[NDArray[np.float64]]:
+def sliding_dots(
+    p: NDArray[np.float64], qs: Sequence[NDArray[np.float64]], out: NDArray[np.float64] | None = None
+) -> list[NDArray[np.float64]]:
     """``q . p[r:r+m]`` for every query ``q`` (length m) and every start r.
+
+    With ``out`` (a zeroed (queries x len(p)) array) the rows are written
+    there too, each padded with zeros past its last start.
 
     Queries of equal length go through one matrix product with the window
     matrix (BLAS; the cheaper way for the short queries of a dictionary);
     long ones with few companions through one batched FFT correlation.
     """
     n = p.size
-    out: list[NDArray[np.float64] | None] = [None] * len(qs)
+    rows: list[NDArray[np.float64] | None] = [None] * len(qs)
     by_m: dict[int, list[int]] = {}
     for i, q in enumerate(qs):
         by_m.setdefault(q.size, []).append(i)
@@ -57,11 +62,15 @@ def sliding_dots(p: NDArray[np.float64], qs: Sequence[NDArray[np.float64]]) -> l
             continue
         win = _windows(p, m)
         d = np.stack([qs[i] for i in idx]) @ win.T
+        if out is not None:
+            out[idx, : d.shape[1]] = d
         for row, i in enumerate(idx):
-            out[i] = d[row]
+            rows[i] = d[row]
     for i, d in zip(long_ones, _fft_dots(p, [qs[i] for i in long_ones]), strict=True):
-        out[i] = d
-    return out  # type: ignore[return-value]
+        rows[i] = d
+        if out is not None:
+            out[i, : d.size] = d
+    return rows  # type: ignore[return-value]
 
 
 def _windows(p: NDArray[np.float64], m: int) -> NDArray[np.float64]:
@@ -110,10 +119,12 @@ def sse_profiles(
 def sse_matrix(
     p: NDArray[np.float64],
     qs: Sequence[NDArray[np.float64]],
-    dots: Sequence[NDArray[np.float64]],
+    dots: Sequence[NDArray[np.float64]] | NDArray[np.float64],
     offset: Offset,
 ) -> NDArray[np.float64]:
     """(queries x starts) SSE array, padded past each query's last start.
+
+    ``dots`` are :func:`sliding_dots`' rows, or its ``out`` array.
 
     Window sums by cumulative sums, then ``||q||^2 + ||p_r||^2 - 2 q . p_r``
     with the chosen offset removed from both (module docstring).
@@ -128,9 +139,12 @@ def sse_matrix(
     csum2 = np.concatenate([[0.0], np.cumsum(p * p)])
     s1 = csum[end] - csum[rr]
     s2 = csum2[end] - csum2[rr]
-    dot = np.zeros((b, n))
-    for i, d in enumerate(dots):
-        dot[i, : d.size] = d
+    if isinstance(dots, np.ndarray):
+        dot = dots
+    else:
+        dot = np.zeros((b, n))
+        for i, d in enumerate(dots):
+            dot[i, : d.size] = d
     qsum = np.array([q.sum() for q in qs])[:, None]
     qsq = np.array([q @ q for q in qs])[:, None]
     mm = m[:, None].astype(float)
@@ -170,13 +184,15 @@ def profiles(
     p = motion.p
     qs = [qq.q for qq in queries]
     out = []
-    every = np.arange(p.size)
+    every = np.arange(2 * p.size)  # starts and ends as views: starts + span = every[span:]
     for b in range(0, len(qs), _BATCH):
         chunk = qs[b : b + _BATCH]
-        sse = sse_matrix(p, chunk, sliding_dots(p, chunk), offset)
+        dots = np.zeros((len(chunk), p.size))
+        sliding_dots(p, chunk, dots)
+        sse = sse_matrix(p, chunk, dots, offset)
         m = np.array([q.size for q in chunk])
         dist = np.sqrt(sse / m[:, None]) / motion.range  # one sqrt for the whole batch
         for row, qq in enumerate(queries[b : b + _BATCH]):
-            starts = every[: p.size - qq.m + 1]
-            out.append(Profile(qq, starts, starts + qq.span, dist[row, : starts.size]))
+            size = p.size - qq.m + 1
+            out.append(Profile(qq, every[:size], every[qq.span : qq.span + size], dist[row, :size]))
     return out
