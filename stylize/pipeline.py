@@ -94,7 +94,9 @@ def stylize_curve(
     curve: Curve, fps: float, database: Database, method: str, params: Params, path: str = ""
 ) -> tuple[Curve, int]:
     """One channel: (stylized curve, number of matches).  ``params`` must be resolved."""
-    motion = motion_curve(curve, fps, smooth_frames=params.smooth_frames, path=path)
+    motion = motion_curve(
+        curve, fps, smooth_frames=params.smooth_frames, path=path, curvature=method == "hmm"
+    )
     segments = segment_dictionary(
         database,
         curve.name,

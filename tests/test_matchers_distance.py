@@ -60,3 +60,15 @@ def test_cover_is_longest_first_and_never_overlaps():
         assert b0 >= a1
     # the two later queries overlap the first match's span: they cannot land inside it
     assert all(not (40 < m.start < 139) for m in ms if m.end - m.start < 99)
+
+
+def test_motion_curve_without_curvature_keeps_values_and_slopes():
+    from stylize.matchers import motion_curve
+
+    rng = np.random.default_rng(3)
+    curve = Curve.from_samples("jawOpen", np.cumsum(rng.normal(0, 0.01, 200)) + 0.5)
+    full = motion_curve(curve, 60.0)
+    lean = motion_curve(curve, 60.0, curvature=False)
+    for name in ("p", "smooth", "slope"):
+        np.testing.assert_array_equal(getattr(lean, name), getattr(full, name))
+    assert np.all(np.isfinite(full.curvature)) and np.all(np.isnan(lean.curvature))

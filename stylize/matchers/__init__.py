@@ -39,7 +39,9 @@ class MotionCurve:
     ``p`` are the raw samples; ``smooth`` and ``slope`` are the
     Savitzky-Golay smoothed values and first derivative (per frame): what
     the performer meant, without tracker jitter.  Join values and tangents
-    are taken from these, the reported deviation from ``p``.
+    are taken from these, the reported deviation from ``p``.  ``curvature``
+    is the smoothed second derivative (the HMM's features; NaN if
+    :func:`motion_curve` was told not to compute it).
     """
 
     name: str
@@ -60,8 +62,14 @@ class MotionCurve:
         return max(float(np.ptp(self.p)), RANGE_FLOOR)
 
 
-def motion_curve(curve: Curve, fps: float, *, smooth_frames: int = 7, path: str = "") -> MotionCurve:
+def motion_curve(
+    curve: Curve, fps: float, *, smooth_frames: int = 7, path: str = "", curvature: bool = True
+) -> MotionCurve:
     """Sample a dense mocap curve at every frame and smooth it.
+
+    ``curvature=False`` skips the second derivative, which only the HMM's
+    features read (a third of the smoothing's cost); ``MotionCurve.curvature``
+    is then NaN, so that a reader that needs it fails loudly.
 
     Raises
     ------
@@ -93,7 +101,7 @@ def motion_curve(curve: Curve, fps: float, *, smooth_frames: int = 7, path: str 
         win = smooth_frames | 1
         s = savgol_filter(p, win, 3, mode="interp")
         s1 = savgol_filter(p, win, 3, deriv=1, mode="interp")
-        s2 = savgol_filter(p, win, 3, deriv=2, mode="interp")
+        s2 = savgol_filter(p, win, 3, deriv=2, mode="interp") if curvature else np.full(n, np.nan)
     else:
         s, s1 = p.copy(), np.gradient(p)
         s2 = np.gradient(s1)
