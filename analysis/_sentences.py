@@ -200,6 +200,15 @@ def two_level_sentence(nk: NewmanKeuls, question: str, fixed: dict[str, object],
                 words.append(str(lv[f]))
         return " ".join(words)
 
+    if len(order) == 2 and others == ["sex"]:
+        # participants are not what is rated: say who rated higher
+        hi_sex, lo_sex = nk.levels(hi)["sex"], nk.levels(lo)["sex"]
+        if v.sig(hi, lo):
+            return (
+                f"{subject}{hi_sex} participants rated the animations {COMPARATIVE.get(question, 'higher')} "
+                f"than {lo_sex} participants did ({p_equal(v.p(hi, lo))})."
+            )
+        return f"{subject}{hi_sex} and {lo_sex} participants did not differ ({p_lower(v.p(hi, lo))})."
     if len(order) == 2:
         if v.sig(hi, lo):
             return (

@@ -300,3 +300,25 @@ def test_one_sex_only_drops_sex_from_the_model_with_a_warning(tmp_path):
     with pytest.warns(AnalysisWarning, match="sex left out"):
         res = make_tables(path, "unrefined", tmp_path)
     assert all(r["F-test"].startswith(("F(4, 20)", "F(1, 5)")) for r in res["rows"])
+
+
+def test_sex_effects_say_who_rated_higher():
+    from analysis import compare_means
+    from analysis._sentences import posthoc_sentence
+
+    both = compare_means(
+        pd.DataFrame(
+            {
+                "sex": ["female", "male", "female", "male"],
+                "emotion": ["anger", "anger", "happiness", "happiness"],
+                "mean": [5.0, 3.0, 4.0, 3.9],
+                "n": 10,
+            }
+        ),
+        ["sex", "emotion"],
+        0.3,
+        16,
+    )
+    s = posthoc_sentence(both, "appealing")
+    assert "For angry animations, female participants rated the animations more appealing than male" in s
+    assert "For happy animations, female and male participants did not differ (p > " in s
