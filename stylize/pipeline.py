@@ -26,6 +26,7 @@ from data_schema.report import Report, ReportFigures
 from stylize.couple import couple, parse_groups
 from stylize.coverage import Coverage
 from stylize.errors import ToonfaceError
+from stylize.evaluate_many import evaluate_curves
 from stylize.matchers import MATCHERS, make_queries, motion_curve
 from stylize.model import Curve, Database, Take
 from stylize.params import (
@@ -36,7 +37,7 @@ from stylize.params import (
     Params,
     build_parser,
 )
-from stylize.segmentation import ExampleSegment, sample_curve, segment_dictionary
+from stylize.segmentation import ExampleSegment, segment_dictionary
 from stylize.warping import assemble
 
 __all__ = [
@@ -55,10 +56,19 @@ __all__ = [
 CHUNK = 24  # segments compared per round of the greedy coverage
 
 
-def _deviation(before: Curve, after: Curve) -> tuple[float, int, float]:
-    """(sum of squares, count, max) of the stylized curve's deviation at every mocap key."""
-    d = sample_curve(after, before.times) - before.values
-    return float(d @ d), int(d.size), float(np.abs(d).max()) if d.size else 0.0
+def _deviations(before: dict[str, Curve], after: dict[str, Curve]) -> dict[str, tuple[float, int, float]]:
+    """Per channel (sum of squares, count, max) of the stylized curve's deviation at every mocap key.
+
+    The stylized curves are evaluated in one pass (:mod:`stylize.evaluate_many`, the values of
+    ``Curve.evaluate`` to the bit).
+    """
+    names = list(before)
+    vals = evaluate_curves([after[n] for n in names], [before[n].times for n in names])
+    out = {}
+    for n, v in zip(names, vals, strict=True):
+        d = v - before[n].values
+        out[n] = (float(d @ d), int(d.size), float(np.abs(d).max()) if d.size else 0.0)
+    return out
 
 
 def _figures(
@@ -251,7 +261,7 @@ def stylize(
         counts[name] = (n, secs)
     curves = couple(curves, groups)
     seconds = time.perf_counter() - t_start
-    dev = {n: _deviation(take.curves[n], curves[n]) for n in take.curves}
+    dev = _deviations(take.curves, curves)
     channels = {n: _figures(len(take.curves[n]), len(curves[n]), [dev[n]], *counts[n]) for n in take.curves}
     total = _figures(
         take.key_count,
