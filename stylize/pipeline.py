@@ -17,6 +17,7 @@ import concurrent.futures
 import dataclasses
 import multiprocessing
 import time
+from collections.abc import Generator
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +28,7 @@ from stylize.couple import couple, parse_groups
 from stylize.coverage import Coverage
 from stylize.errors import ToonfaceError
 from stylize.evaluate_many import evaluate_curves
-from stylize.matchers import MATCHERS, make_queries, motion_curve
+from stylize.matchers import MATCHERS, MotionCurve, Profile, Query, make_queries, motion_curve
 from stylize.model import Curve, Database, Take
 from stylize.params import (
     DEFAULT_AMPLITUDE,
@@ -104,6 +105,23 @@ def stylize_curve(
     curve: Curve, fps: float, database: Database, method: str, params: Params, path: str = ""
 ) -> tuple[Curve, int]:
     """One channel: (stylized curve, number of matches).  ``params`` must be resolved."""
+    steps = _curve_steps(curve, fps, database, method, params, path)
+    matcher = MATCHERS[method]
+    try:
+        request = next(steps)
+        while True:
+            motion, queries, kw = request
+            request = steps.send(matcher(motion, queries, **kw))
+    except StopIteration as stop:
+        return stop.value
+
+
+def _curve_steps(
+    curve: Curve, fps: float, database: Database, method: str, params: Params, path: str = ""
+) -> Generator[tuple[MotionCurve, list[Query], dict], list[Profile], tuple[Curve, int]]:
+    """:func:`stylize_curve` as a generator: yields each round's ``(motion, queries, keywords)``
+    for the matcher and is sent its profiles, so that a driver can run the rounds of several
+    channels in lock step (one matcher call for all of them); returns (curve, matches)."""
     motion = motion_curve(
         curve, fps, smooth_frames=params.smooth_frames, path=path, curvature=method == "hmm"
     )
@@ -126,7 +144,6 @@ def stylize_curve(
     # matched: a bridge within gap_tolerance keys it, as an animator would leave it nearly flat.
     if segments and np.ptp(motion.p) > params.min_range:
         cov = Coverage(motion.n, threshold=float(params.threshold), search=params.search)
-        matcher = MATCHERS[method]
         kw = params.as_dict()
         if method == "sax":
             kw["cache"] = {}
@@ -138,10 +155,10 @@ def stylize_curve(
             # Only segments that can still fit somewhere are compared (longest first).
             chunk = [sg for sg in segments[c0 : c0 + CHUNK] if sg.span_frames(fps, min(scales)) <= gap]
             queries = make_queries(chunk, fps, gap + 1, scales, tables)
-            if method == "hmm":
-                kw["free"] = cov.used == 0
             if queries:
-                cov.offer(matcher(motion, queries, **kw))
+                if method == "hmm":
+                    kw = dict(kw, free=cov.used == 0)
+                cov.offer((yield motion, queries, kw))
         matches = cov.result()
     out, kept = assemble(
         motion,
@@ -154,6 +171,41 @@ def stylize_curve(
         overshoot=params.overshoot,
     )
     return out, len(kept)
+
+
+def _lock_step(take: Take, database: Database, method: str, p: Params, src: str):
+    """Every channel's rounds in lock step: one :func:`stylize.matchers.hmm.profiles_many`
+    (one Viterbi pass) per round for all channels still matching; identical results."""
+    from stylize.matchers.hmm import profiles_many
+
+    names = list(take.curves)
+    secs = dict.fromkeys(names, 0.0)
+    results: dict[str, tuple[Curve, int]] = {}
+    gens, pending = {}, {}
+    for n in names:
+        t = time.perf_counter()
+        g = _curve_steps(take.curves[n], take.fps, database, method, p, src)
+        try:
+            pending[n] = next(g)
+            gens[n] = g
+        except StopIteration as stop:
+            results[n] = stop.value
+        secs[n] += time.perf_counter() - t
+    while pending:
+        t = time.perf_counter()
+        order = list(pending)
+        outs = profiles_many([pending[n] for n in order])
+        share = (time.perf_counter() - t) / len(order)  # the shared pass, split evenly
+        nxt = {}
+        for n, prof in zip(order, outs, strict=True):
+            t = time.perf_counter()
+            try:
+                nxt[n] = gens[n].send(prof)
+            except StopIteration as stop:
+                results[n] = stop.value
+            secs[n] += time.perf_counter() - t + share
+        pending = nxt
+    return [(n, results[n][0], results[n][1], secs[n]) for n in names]
 
 
 _SHARED: tuple | None = None  # what forked workers inherit (never pickled)
@@ -172,6 +224,8 @@ def _run_channels(take: Take, database: Database, method: str, p: Params, src: s
     _SHARED = (take, database, method, p, src)
     try:
         names = list(take.curves)
+        if method == "hmm" and jobs == 1:
+            return _lock_step(take, database, method, p, src)
         if jobs == 1 or len(names) < 2 or "fork" not in multiprocessing.get_all_start_methods():
             return [_one_channel(n) for n in names]
         ctx = multiprocessing.get_context("fork")

@@ -106,3 +106,35 @@ def test_first_min_is_min_and_first_argmin():
         best, first = hmm._first_min(c)
         np.testing.assert_array_equal(best, c.min(axis=0))
         np.testing.assert_array_equal(first, c.argmin(axis=0))
+
+
+def test_lock_step_of_several_motion_curves_equals_one_at_a_time():
+    rng = np.random.default_rng(31)
+    requests = []
+    for m in (90, 140, 60):
+        p = np.cumsum(rng.normal(0, 0.05, m))
+        motion = _motion(p)
+        queries = [_query(np.cumsum(rng.normal(0, 0.05, int(rng.integers(8, 40))))) for _ in range(5)]
+        queries.append(_query(p[20:50] + rng.normal(0, 0.01, 30)))  # a near copy that passes
+        free = np.ones(m - 1, dtype=bool)
+        free[m // 3 : m // 2] = False  # a covered run: states compacted, jumps broken
+        kw = {"band": 4, "hmm_step": 2, "feature_frames": 4.0, "threshold": 0.3, "free": free}
+        requests.append((motion, queries, kw))
+    many = hmm.profiles_many(requests)
+    seen = 0
+    for (motion, queries, kw), got in zip(requests, many, strict=True):
+        alone = hmm.profiles(motion, queries, **kw)
+        assert len(got) == len(alone) == len(queries)
+        for a, b in zip(alone, got, strict=True):
+            ok = a.dist <= kw["threshold"]
+            # within the threshold: the same to the bit; beyond it a chain may be dropped
+            # at another node (inf instead of a value the coverage cannot accept)
+            assert np.array_equal(ok, b.dist <= kw["threshold"])
+            assert np.array_equal(a.dist[ok], b.dist[ok])
+            assert np.array_equal(a.starts[ok], b.starts[ok])
+            for e in np.flatnonzero(ok):
+                seen += 1
+                ta, fa = a.time_map(int(e))
+                tb, fb = b.time_map(int(e))
+                assert np.array_equal(ta, tb) and np.array_equal(fa, fb)
+    assert seen > 0

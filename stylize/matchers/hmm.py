@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -128,53 +129,117 @@ def viterbi_batch(
     start : list of (M,) int arrays, the first state of that path.
     back : callable ``back(s, end) -> states`` for chain ``s``.
     """
-    m = p.size
+    return viterbi_multi(
+        [phi_p],
+        [p],
+        np.zeros(len(q), dtype=np.int64),
+        phi_q,
+        q,
+        lam,
+        band,
+        dtype,
+        [breaks],
+        None if bound is None else np.asarray(bound, dtype=float),
+    )
+
+
+def viterbi_multi(
+    phi_ps: list[NDArray[np.float64]],
+    ps: list[NDArray[np.float64]],
+    motion_of: NDArray[np.int64],
+    phi_q: list[NDArray[np.float64]],
+    q: list[NDArray[np.float64]],
+    lam: NDArray[np.float64],
+    band: int,
+    dtype: type = np.float64,
+    breaks: list[NDArray[np.bool_] | None] | None = None,
+    bound: NDArray[np.float64] | None = None,
+):
+    """:func:`viterbi_batch` for chains against several motion curves at once (lock step).
+
+    Chain ``s`` runs against motion curve ``motion_of[s]`` (``phi_ps``, ``ps``
+    and ``breaks`` are per motion curve).  The states of shorter motion
+    curves are padded on the right with states of infinite cost that no jump
+    reaches a real state from (jumps only go forward), so every chain's
+    costs, first states and paths are those of :func:`viterbi_batch` on its
+    own motion curve, to the bit; only numpy's per-call overhead is shared.
+    Returned costs and starts have the length of the chain's motion curve.
+    """
+    ms = [x.size for x in ps]
+    m = max(ms)
     S = len(q)
+    K = len(ps)
+    multi = K > 1
+    breaks = [None] * K if breaks is None else breaks
     # Longest chains first: the chains still running at node i are a prefix.
     order = np.argsort([-len(x) for x in q], kind="stable")
     lens = np.array([len(q[s]) for s in order])
+    mot = np.asarray(motion_of, dtype=np.int64)[order]
     nmax = int(lens[0])
     PQ = np.zeros((S, nmax, 3), dtype=dtype)
     DQ = np.zeros((S, nmax), dtype=dtype)
     for r, s in enumerate(order):
         PQ[r, : lens[r]] = phi_q[s]
         DQ[r, 1 : lens[r]] = lam[s] * np.abs(np.diff(q[s]))
-    P0, P1, P2 = (phi_p[:, c][None, :].astype(dtype) for c in range(3))
+    # motion features per motion curve, padded with inf states (emission inf there)
+    PM = np.full((3, K, m), np.inf, dtype=dtype)
+    for k_, fp in enumerate(phi_ps):
+        PM[:, k_, : ms[k_]] = fp.T.astype(dtype)
+    P0, P1, P2 = PM[0], PM[1], PM[2]
 
     def emission(i: int, rows: slice | NDArray[np.int64]) -> NDArray[np.float64]:
         # ||phi_q(i) - phi_p(j)|| for the running chains and every frame j
-        e = (P0 - PQ[rows, i, 0, None]) ** 2
-        e += (P1 - PQ[rows, i, 1, None]) ** 2
-        e += (P2 - PQ[rows, i, 2, None]) ** 2
+        if multi:  # the same arithmetic on gathered rows, in place
+            mr = mot[rows]
+            e = P0.take(mr, axis=0)
+            e -= PQ[rows, i, 0, None]
+            np.square(e, out=e)
+            for P, c in ((P1, 1), (P2, 2)):
+                f = P.take(mr, axis=0)
+                f -= PQ[rows, i, c, None]
+                np.square(f, out=f)
+                e += f
+        else:
+            e = (P0 - PQ[rows, i, 0, None]) ** 2
+            e += (P1 - PQ[rows, i, 1, None]) ** 2
+            e += (P2 - PQ[rows, i, 2, None]) ** 2
         return np.sqrt(e)
 
     limit = None
     if bound is not None:
         # lower bound of what nodes i+1.. still add: each node's smallest emission, its
         # nearest motion feature (k-d tree on the very float values the costs use)
-        tree = cKDTree(np.concatenate([P0, P1, P2]).T.astype(float))
-        emin = tree.query(PQ.reshape(-1, 3).astype(float))[0].reshape(S, nmax)
+        emin = np.zeros((S, nmax))
+        for k_ in range(K):
+            mine = np.flatnonzero(mot == k_)
+            if mine.size:
+                tree = cKDTree(PM[:, k_, : ms[k_]].T.astype(float))
+                emin[mine] = tree.query(PQ[mine].reshape(-1, 3).astype(float))[0].reshape(mine.size, nmax)
         emin[np.arange(nmax)[None, :] >= lens[:, None]] = 0.0
         rest = np.cumsum(emin[:, ::-1], axis=1)[:, ::-1]
         rest = np.concatenate([rest[:, 1:], np.zeros((S, 1))], axis=1)
         b = np.asarray(bound, dtype=float)[order][:, None]
         limit = b * (1.0 + 1e-4) + 1e-12 - rest * (1.0 - 1e-4)
 
-    jumps = [np.abs(p[d:] - p[:-d])[None, :].astype(dtype) for d in range(1, min(band, m - 1) + 1)]
-    if breaks is not None and breaks.any():
-        cb = np.concatenate([[0], np.cumsum(breaks)])
+    D = min(band, max(ms) - 1)
+    # jump costs by target state, per motion curve: J[k, c, j] = |p(j) - p(j - d)| (d = D - k),
+    # inf where j < d, where the jump crosses a break and on padded states
+    JM = np.full((D, K, m), np.inf, dtype=dtype)
+    for k_, (pk, bk) in enumerate(zip(ps, breaks, strict=True)):
+        mk = pk.size
+        jumps = [np.abs(pk[d:] - pk[:-d]).astype(dtype) for d in range(1, min(band, mk - 1) + 1)]
+        if bk is not None and bk.any():
+            cb = np.concatenate([[0], np.cumsum(bk)])
+            for d in range(1, len(jumps) + 1):
+                crossed = cb[d:] - cb[:-d] > 0
+                jumps[d - 1] = np.where(crossed, np.inf, jumps[d - 1]).astype(dtype)
         for d in range(1, len(jumps) + 1):
-            crossed = cb[d:] - cb[:-d] > 0
-            jumps[d - 1] = np.where(crossed[None, :], np.inf, jumps[d - 1]).astype(dtype)
-    D = len(jumps)
+            JM[D - d, k_, d:mk] = jumps[d - 1]
     # Costs live in rows padded with D inf columns on the left, so that the cost of the
     # source state j - d of every jump d is one strided view: V[k, a, j] = cost[a, j - (D - k)].
     cpad = np.full((S, D + m), np.inf, dtype=dtype)
     cpad[:, D:] = emission(0, slice(0, S))
-    # jump costs by target state: J[k, 0, j] = |p(j) - p(j - d)| (d = D - k), inf where j < d
-    J = np.full((D, 1, m), np.inf, dtype=dtype)
-    for k in range(D):
-        J[k, 0, D - k :] = jumps[D - k - 1][0]
+    J = JM  # (D, K, m): with several motion curves the running chains' rows are gathered per step
     darg = (D - np.arange(D)).astype(np.int16)
     start = np.tile(np.arange(m, dtype=np.int32), (S, 1))
     backs: list[NDArray[np.int16]] = []
@@ -211,7 +276,11 @@ def viterbi_batch(
         sel: slice | NDArray[np.int64] = rows if pruned else slice(0, active)
         dq = DQ[sel, i, None]
         V = np.ndarray((D, active, m), dtype=dtype, buffer=cpad, strides=(item, cpad.strides[0], item))
-        cand = np.subtract(J, dq[None])
+        if multi:
+            cand = J.take(mot[sel], axis=1)
+            cand -= dq[None]
+        else:
+            cand = np.subtract(J, dq[None])
         np.abs(cand, out=cand)
         cand += V
         # the first minimum is the longest jump: ties keep it, as the reference does
@@ -246,7 +315,9 @@ def viterbi_batch(
             states[i - 1] = states[i] - int(backs[i - 1][c, states[i]])
         return states
 
-    return [cost_out[inv[s]] for s in range(S)], [start_out[inv[s]] for s in range(S)], back
+    mo = np.asarray(motion_of, dtype=np.int64)
+    cost = [cost_out[inv[s]][: ms[mo[s]]] for s in range(S)]
+    return cost, [start_out[inv[s]][: ms[mo[s]]] for s in range(S)], back
 
 
 def profiles(
@@ -273,10 +344,131 @@ def profiles(
     are then ``inf`` instead of values above the threshold, which the
     coverage could not accept anyway.
     """
+    prep = _prepare(motion, queries, band, hmm_step, feature_frames, lam, free, threshold)
+    if prep is None:
+        return []
+    out = viterbi_batch(*prep.viterbi_args(), band, np.float32, prep.breaks, prep.bound)
+    return prep.finish(*out)
+
+
+def profiles_many(requests: Sequence[tuple[MotionCurve, Sequence[Query], dict]]) -> list[list[Profile]]:
+    """:func:`profiles` of several ``(motion, queries, keywords)`` requests in one Viterbi pass.
+
+    The requests (one per channel, in the pipeline's lock step) must share
+    ``band``; every chain runs against its own motion curve
+    (:func:`viterbi_multi`), so each result equals ``profiles(motion,
+    queries, **keywords)`` to the bit.
+    """
+    preps = []
+    bands = set()
+    for motion, queries, kw in requests:
+        o = {k: kw[k] for k in ("band", "hmm_step", "feature_frames", "lam", "free", "threshold") if k in kw}
+        bands.add(o.get("band", 4))
+        preps.append(_prepare(motion, queries, **o))
+    if len(bands) > 1:
+        raise ToonfaceError(f"HMM: requests in one pass must share band, got {sorted(bands)}")
+    live = [p for p in preps if p is not None]
+    if not live:
+        return [[] for _ in preps]
+    band = bands.pop()
+    phi_ps, ps, motion_of, phi_q, qv, lams, breaks, bounds = [], [], [], [], [], [], [], []
+    for k, pr in enumerate(live):
+        a, b_, c, d, e = pr.viterbi_args()
+        phi_ps.append(a)
+        ps.append(b_)
+        phi_q += c
+        qv += d
+        lams.append(e)
+        motion_of += [k] * len(c)
+        breaks.append(pr.breaks)
+        bounds.append(pr.bound)
+    use_bound = all(x is not None for x in bounds)
+    if not use_bound and any(x is not None for x in bounds):
+        raise ToonfaceError("HMM: requests in one pass must all have a threshold or none")
+    cost, start, back = viterbi_multi(
+        phi_ps,
+        ps,
+        np.array(motion_of, dtype=np.int64),
+        phi_q,
+        qv,
+        np.concatenate(lams),
+        band,
+        np.float32,
+        breaks,
+        np.concatenate(bounds) if use_bound else None,
+    )
+    out, o = [], 0
+    for pr in preps:
+        if pr is None:
+            out.append([])
+            continue
+        n = len(pr.queries)
+        sl = slice(o, o + n)
+        out.append(pr.finish(cost[sl], start[sl], functools.partial(_shifted, back, o)))
+        o += n
+    return out
+
+
+def _shifted(back, offset: int, s: int, end: int):
+    return back(offset + s, end)
+
+
+@dataclass
+class _Prepared:
+    """What :func:`profiles` sets up for one motion curve before its Viterbi pass."""
+
+    motion: MotionCurve
+    queries: Sequence[Query]
+    phi_p: NDArray[np.float64]
+    states: NDArray[np.int64]
+    phi_q: list[NDArray[np.float64]]
+    qv: list[NDArray[np.float64]]
+    lams: NDArray[np.float64]
+    nodes: list[NDArray[np.int64]]
+    breaks: NDArray[np.bool_] | None
+    bound: NDArray[np.float64] | None
+
+    def viterbi_args(self):
+        st = self.states
+        return self.phi_p[st], self.motion.smooth[st], self.phi_q, self.qv, self.lams
+
+    def finish(self, cost, start, back) -> list[Profile]:
+        motion, queries, states, nodes = self.motion, self.queries, self.states, self.nodes
+        ends = np.arange(motion.n)
+        nn = np.array([len(ix) for ix in nodes])
+        dist = np.full((len(queries), motion.n), np.inf)
+        dist[:, states] = np.stack(cost).astype(np.float64) / nn[:, None] / motion.range
+        first = np.zeros((len(queries), motion.n), dtype=np.int64)
+        first[:, states] = states[np.stack(start)]
+        pos = np.full(motion.n, -1, dtype=np.int64)
+        pos[states] = np.arange(states.size)
+
+        def path(end: int, s: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+            qq = queries[s]
+            tau = qq.segment.sample_times(qq.span)[nodes[s]]
+            return tau, states[back(s, int(pos[end]))].astype(float)
+
+        return [
+            Profile(qq, first[s], ends, dist[s], None, functools.partial(path, s=s))
+            for s, qq in enumerate(queries)
+        ]
+
+
+def _prepare(
+    motion: MotionCurve,
+    queries: Sequence[Query],
+    band: int = 4,
+    hmm_step: int = 2,
+    feature_frames: float = 6.0,
+    lam: float | None = None,
+    free: NDArray[np.bool_] | None = None,
+    threshold: float | None = None,
+) -> _Prepared | None:
+    """Chains, states, breaks and bound of :func:`profiles` (None if there is nothing to solve)."""
     if band < 1 or hmm_step < 1:
         raise ToonfaceError(f"HMM: band ({band}) and hmm_step ({hmm_step}) must be at least 1")
     if not queries:
-        return []
+        return None
     h = float(feature_frames)
     phi_p = features(motion.smooth, motion.slope, motion.curvature, h)
     p_step = float(np.sqrt(np.mean(np.diff(motion.smooth) ** 2)))
@@ -309,28 +501,9 @@ def profiles(
         touch[1:] |= free
         states = np.flatnonzero(touch)
         if states.size < 2:
-            return []
+            return None
         breaks = ~(free[states[:-1]] & (np.diff(states) == 1))
     bound = None
     if threshold is not None:
         bound = np.array([threshold * len(ix) * motion.range for ix in nodes])
-    cost, start, back = viterbi_batch(
-        phi_p[states], motion.smooth[states], phi_q, qv, np.array(lams), band, np.float32, breaks, bound
-    )
-    nn = np.array([len(ix) for ix in nodes])
-    dist = np.full((len(queries), motion.n), np.inf)
-    dist[:, states] = np.stack(cost).astype(np.float64) / nn[:, None] / motion.range
-    first = np.zeros((len(queries), motion.n), dtype=np.int64)
-    first[:, states] = states[np.stack(start)]
-    pos = np.full(motion.n, -1, dtype=np.int64)
-    pos[states] = np.arange(states.size)
-
-    def path(end: int, s: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        qq = queries[s]
-        tau = qq.segment.sample_times(qq.span)[nodes[s]]
-        return tau, states[back(s, int(pos[end]))].astype(float)
-
-    return [
-        Profile(qq, first[s], ends, dist[s], None, functools.partial(path, s=s))
-        for s, qq in enumerate(queries)
-    ]
+    return _Prepared(motion, queries, phi_p, states, phi_q, qv, np.array(lams), nodes, breaks, bound)
