@@ -5,7 +5,8 @@ Per curve, as in the paper: the example curves of the channel are segmented
 curve by the chosen matcher (:mod:`stylize.matchers`), matches are accepted
 longest first without overlap (:mod:`stylize.coverage`) and the matched spans
 are replaced by the warped artist keys, C1 at every join
-(:mod:`stylize.warping`).  Coupled channels can share key times
+(:mod:`stylize.warping`); with the HMM the channels' rounds run in lock step
+(one Viterbi pass per round for all channels, the same results).  Coupled channels can share key times
 (:mod:`stylize.couple`).  The parameters (:class:`Params`, their thresholds'
 scales) and the CLI's argument parser live in :mod:`stylize.params` and are
 importable from here too.
@@ -195,7 +196,8 @@ def _lock_step(take: Take, database: Database, method: str, p: Params, src: str)
         t = time.perf_counter()
         order = list(pending)
         outs = profiles_many([pending[n] for n in order])
-        share = (time.perf_counter() - t) / len(order)  # the shared pass, split evenly
+        # the shared pass's time is split evenly among its channels in the report's seconds
+        share = (time.perf_counter() - t) / len(order)
         nxt = {}
         for n, prof in zip(order, outs, strict=True):
             t = time.perf_counter()
