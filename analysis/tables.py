@@ -158,8 +158,9 @@ def make_tables(
                     {
                         "question": q,
                         "effect": _canonical(r["factors"]),
-                        "mauchly_w": r["mauchly_w"],
-                        "mauchly_p": r["mauchly_p"],
+                        # Mauchly's test is undefined with fewer participants than levels (null)
+                        "mauchly_w": _finite_or_none(r["mauchly_w"]),
+                        "mauchly_p": _finite_or_none(r["mauchly_p"]),
                         "eps_gg": r["eps_gg"],
                         "p": r["p"],
                         "p_gg": r["p_gg"],
@@ -210,6 +211,10 @@ def make_tables(
         json.dump(summary, fh, indent=1, allow_nan=False)
     files.append(out / f"table{n}_summary.json")
     return {**summary, "files": files}
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
 
 
 HEAD = ("Variable", "Effect", "F-test", "Post hoc analysis")

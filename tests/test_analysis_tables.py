@@ -322,3 +322,18 @@ def test_sex_effects_say_who_rated_higher():
     s = posthoc_sentence(both, "appealing")
     assert "For angry animations, female participants rated the animations more appealing than male" in s
     assert "For happy animations, female and male participants did not differ (p > " in s
+
+
+def test_too_few_participants_for_mauchly_give_null_not_a_crash(tmp_path):
+    from analysis.simulate import simulate_responses
+    from analysis.tables import make_tables
+
+    # 4 participants, 7 animation types: Mauchly's test is undefined, the tables still come out
+    simulate_responses(n_female=2, n_male=2, seed=3, refined=4).to_csv(tmp_path / "r.csv", index=False)
+    out = tmp_path / "out"
+    out.mkdir()
+    result = make_tables([tmp_path / "r.csv"], "refined", out)
+    undefined = [s for s in result["sphericity"] if s["mauchly_w"] is None]
+    assert undefined and all(s["mauchly_p"] is None for s in undefined)
+    assert all(0 < s["eps_gg"] <= 1 for s in result["sphericity"])
+    assert json.loads((out / "table2_summary.json").read_text())["sphericity"][0]["question"]
