@@ -88,3 +88,19 @@ def test_row_mean_and_std_are_numpys_to_the_bit():
         mean, sd = sax._mean_std_rows(x)
         np.testing.assert_array_equal(mean, x.mean(axis=1, keepdims=True))
         np.testing.assert_array_equal(sd, x.std(axis=1, keepdims=True))
+
+
+def test_mindists_of_all_lengths_in_one_pass_equal_one_length_at_a_time():
+    rng = np.random.default_rng(41)
+    for w, a in ((4, 5), (6, 10), (9, 3)):
+        table = sax.sax_table(a)
+        groups = {
+            m: (rng.integers(0, a, (int(rng.integers(1, 5)), w)), rng.integers(0, a, (200 - m, w)))
+            for m in (12, 30, 31, 77)
+        }
+        got = sax._mindists(table, groups, w)
+        for m, (qw, ww) in groups.items():
+            want = np.sqrt(m / w) * np.sqrt(sax._sum_sq_cells(table, qw, ww)) / np.sqrt(m)
+            assert np.array_equal(got[m], want)
+            ref = np.array([[sax.mindist(q, ww[j : j + 1], m, a)[0] for j in range(len(ww))] for q in qw])
+            np.testing.assert_allclose(got[m], ref / np.sqrt(m), rtol=1e-12)

@@ -190,6 +190,41 @@ def _sum_sq_cells(
     return acc
 
 
+def _mindists(
+    table: NDArray[np.float64], groups: dict[int, tuple[NDArray[np.int64], NDArray[np.int64]]], w: int
+) -> dict[int, NDArray[np.float64]]:
+    """``MINDIST / sqrt(m)`` of each length ``m``'s query words against its window words.
+
+    Below 8 cells all lengths go through one padded (queries x windows)
+    gather, cell by cell in order as :func:`_sum_sq_cells` adds them
+    (elementwise, so the same sums); from 8 cells on one length at a time.
+    """
+    ms = list(groups)
+    if w >= 8 or len(ms) < 2:
+        return {
+            m: np.sqrt(m / w) * np.sqrt(_sum_sq_cells(table, qw, ww)) / np.sqrt(m)
+            for m, (qw, ww) in groups.items()
+        }
+    nwin = max(groups[m][1].shape[0] for m in ms)
+    W = np.zeros((len(ms), nwin, w), dtype=np.int64)
+    for g, m in enumerate(ms):
+        ww = groups[m][1]
+        W[g, : ww.shape[0]] = ww
+    QW = np.concatenate([groups[m][0] for m in ms])
+    gq = np.repeat(np.arange(len(ms)), [groups[m][0].shape[0] for m in ms])
+    Wq = W[gq]  # (queries, windows, w): each query row against its own length's windows
+    sq = table * table
+    acc = sq[QW[:, None, 0], Wq[:, :, 0]]
+    for k in range(1, w):
+        acc += sq[QW[:, None, k], Wq[:, :, k]]
+    out, r = {}, 0
+    for m in ms:
+        nq, nw = groups[m][0].shape[0], groups[m][1].shape[0]
+        out[m] = np.sqrt(m / w) * np.sqrt(acc[r : r + nq, :nw]) / np.sqrt(m)
+        r += nq
+    return out
+
+
 def profiles(
     motion: MotionCurve,
     queries: Sequence[Query],
@@ -228,17 +263,22 @@ def profiles(
         for m, ww in zip(missing, window_words_many(p, missing, paa, alphabet, flat), strict=True):
             cache[("sax", m, paa, alphabet, flat)] = ww
     pc = np.ascontiguousarray(p)
+    # the query words of every length first, then their MINDISTs of all lengths in one pass
+    zq: dict[int, tuple[NDArray[np.float64], NDArray[np.int64]]] = {}
     for m, idx in by_m.items():
-        words, mu, sd = cache[("sax", m, paa, alphabet, flat)]
-        # every length-m window as a row (sliding_window_view without its checks)
-        win = np.ndarray((p.size - m + 1, m), dtype=pc.dtype, buffer=pc, strides=(pc.strides[0],) * 2)
         Q = np.stack([queries[i].q for i in idx])
         qmu, qsd = _mean_std_rows(Q)
         qflat = qsd[:, 0] < flat
         ZQ = (Q - qmu) / np.where(qflat[:, None], 1.0, qsd)
         ZQ[qflat] = 0.0
-        qwords = np.searchsorted(breakpoints(alphabet), paa_rows(ZQ, paa), side="right")
-        md = np.sqrt(m / paa) * np.sqrt(_sum_sq_cells(table, qwords, words)) / np.sqrt(m)
+        zq[m] = ZQ, np.searchsorted(breakpoints(alphabet), paa_rows(ZQ, paa), side="right")
+    mds = _mindists(table, {m: (zq[m][1], cache[("sax", m, paa, alphabet, flat)][0]) for m in by_m}, paa)
+    for m, idx in by_m.items():
+        _, mu, sd = cache[("sax", m, paa, alphabet, flat)]
+        # every length-m window as a row (sliding_window_view without its checks)
+        win = np.ndarray((p.size - m + 1, m), dtype=pc.dtype, buffer=pc, strides=(pc.strides[0],) * 2)
+        ZQ = zq[m][0]
+        md = mds[m]
         dist = np.full(md.shape, np.inf)
         passed = md <= threshold
         n_pass = int(np.count_nonzero(passed))
