@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
 from stylize.errors import ToonfaceError
 from stylize.formats import read_take, write_take
+from tests.fuzzing import AT, CUT, JUNK, read_damaged
 from tests.test_model import rich_take
 
 HEADER = "animVersion 1.1;\nmayaVersion 2024;\ntimeUnit {unit};\nlinearUnit cm;\nangularUnit deg;\n"
@@ -199,13 +199,6 @@ FUZZ_SUFFIX = ".anim"
 
 
 @settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(cut=st.integers(min_value=0, max_value=20000), junk=st.binary(max_size=12), at=st.integers(0, 20000))
+@given(cut=CUT, junk=JUNK, at=AT)
 def test_fuzzed_file_raises_only_toonface_error(tmp_path, cut, junk, at):
-    data = fuzz_source(tmp_path)
-    data = data[:at] + junk + data[at + len(junk) :]
-    p = tmp_path / f"f{FUZZ_SUFFIX}"
-    p.write_bytes(data[: max(cut, len(data) // 3)] if cut % 2 else data)
-    try:
-        read_take(p)
-    except ToonfaceError:
-        pass
+    read_damaged(fuzz_source(tmp_path), FUZZ_SUFFIX, tmp_path, cut, junk, at)
