@@ -27,6 +27,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from data_schema._export import schema_document, write_schema_document
+
 SCHEMA_NAME = "toonface.report/1"
 SCHEMA_PATH = Path(__file__).with_name("report.schema.json")
 
@@ -65,18 +67,13 @@ class Report(BaseModel):
 
 
 def report_json_schema() -> dict[str, Any]:
-    """The JSON Schema (draft 2020-12) of :class:`Report`."""
-    schema = Report.model_json_schema(by_alias=True)
-    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
-    schema["$id"] = "https://toonface.invalid/schemas/report.schema.json"
-    return schema
+    """The JSON Schema of the :class:`Report`."""
+    return schema_document(Report, "report.schema.json", by_alias=True)
 
 
 def write_json_schema(path: str | Path = SCHEMA_PATH) -> Path:
     """Write :func:`report_json_schema` to ``path`` (default: beside this module)."""
-    path = Path(path)
-    path.write_text(json.dumps(report_json_schema(), indent=2, sort_keys=True) + "\n", encoding="utf-8")
-    return path
+    return write_schema_document(report_json_schema(), path)
 
 
 if __name__ == "__main__":

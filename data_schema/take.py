@@ -22,11 +22,12 @@ these models (``python -m data_schema.take`` rewrites it).
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from data_schema._export import schema_document, write_schema_document
 
 FORMAT_NAME = "toonface-take"
 FORMAT_VERSION = 1
@@ -97,17 +98,12 @@ class TakeModel(BaseModel):
 
 def take_json_schema() -> dict[str, Any]:
     """The JSON Schema of the canonical take file."""
-    schema = TakeModel.model_json_schema()
-    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
-    schema["$id"] = "https://toonface.invalid/schemas/take.schema.json"
-    return schema
+    return schema_document(TakeModel, "take.schema.json", by_alias=False)
 
 
 def write_json_schema(path: str | Path = SCHEMA_PATH) -> Path:
     """Write :func:`take_json_schema` to ``path`` (default: beside this module)."""
-    path = Path(path)
-    path.write_text(json.dumps(take_json_schema(), indent=2, sort_keys=True) + "\n", encoding="utf-8")
-    return path
+    return write_schema_document(take_json_schema(), path)
 
 
 if __name__ == "__main__":
