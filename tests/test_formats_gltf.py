@@ -227,3 +227,16 @@ FUZZ_SUFFIX = ".glb"
 @given(cut=CUT, junk=JUNK, at=AT)
 def test_fuzzed_file_raises_only_toonface_error(tmp_path, cut, junk, at):
     read_damaged(fuzz_source(tmp_path), FUZZ_SUFFIX, tmp_path, cut, junk, at)
+
+
+@pytest.mark.parametrize("field,value", [("byteLength", None), ("byteOffset", -4), ("byteStride", -8)])
+def test_buffer_view_with_a_bad_field_is_named(tmp_path, field, value):
+    import json
+
+    p = write_take(_hermite_take(), tmp_path / "t.gltf")
+    doc = json.loads(p.read_text())
+    doc["bufferViews"][0][field] = value
+    bad = tmp_path / "bad.gltf"
+    bad.write_text(json.dumps(doc))
+    with pytest.raises(ToonfaceError, match=f"bufferView 0 has a bad {field}"):
+        read_take(bad, use_extras=False)

@@ -73,6 +73,18 @@ def read_accessor(
     if not 0 <= acc.bufferView < len(gltf.bufferViews):
         raise ToonfaceError(f"{what} refers to missing bufferView {acc.bufferView}", path=path)
     view = gltf.bufferViews[acc.bufferView]
+    # a damaged file can hold any JSON value here: only non-negative integers address bytes
+    for owner, field, value, required in (
+        (f"bufferView {acc.bufferView}", "buffer", view.buffer, True),
+        (f"bufferView {acc.bufferView}", "byteLength", view.byteLength, True),
+        (f"bufferView {acc.bufferView}", "byteOffset", view.byteOffset, False),
+        (f"bufferView {acc.bufferView}", "byteStride", view.byteStride, False),
+        (what, "byteOffset", acc.byteOffset, False),
+    ):
+        if (value is None and required) or not (
+            value is None or (isinstance(value, int) and not isinstance(value, bool) and value >= 0)
+        ):
+            raise ToonfaceError(f"{owner} has a bad {field} {value!r}", path=path)
     if view.buffer not in cache:
         cache[view.buffer] = buffer_bytes(gltf, view.buffer, path)
     data = cache[view.buffer]
