@@ -6,6 +6,7 @@ import os
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 REPO = Path(__file__).resolve().parents[1]
 EXTERNAL = Path(os.environ.get("TOONFACE_EXTERNAL", REPO.parent / "shared" / "data" / "external"))
@@ -17,3 +18,9 @@ def external() -> Path:
     if not EXTERNAL.is_dir():
         pytest.skip(f"real data folder {EXTERNAL} not present")
     return EXTERNAL
+
+
+# CI runs the fuzz tests derandomized, so a run is reproducible; sessions explore new inputs.
+settings.register_profile("ci", derandomize=True, print_blob=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
