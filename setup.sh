@@ -6,6 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")"
 
 DEBIAN_PACKAGES=(
+  python3.11-venv                 # Debian's Python 3.11 can make the venv when no other 3.11 is on PATH
   xvfb xauth                      # a virtual screen for PsychoPy
   libgl1-mesa-dri libegl1 libegl-mesa0 libglu1-mesa   # Mesa software OpenGL/EGL (Blender, PsychoPy)
   libxi6 libxkbcommon0 libsm6 libxrender1 libxxf86vm1 libxfixes3 libxext6  # what bpy links
