@@ -14,13 +14,26 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from data_schema._load import load_json_model
 from stylize.errors import ToonfaceError
 
+T = TypeVar("T")
+
 CLIP_ID_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
+
+
+def unique_clip_ids(clips: list[T]) -> list[T]:
+    """``clips`` unchanged if no two share a ``clip_id`` (a manifest validator)."""
+    seen: set[str] = set()
+    for c in clips:
+        if c.clip_id in seen:
+            raise ValueError(f"clip id {c.clip_id!r} appears twice")
+        seen.add(c.clip_id)
+    return clips
 
 
 class ClipEntry(BaseModel):
@@ -49,12 +62,7 @@ class ClipManifest(BaseModel):
     @field_validator("clips")
     @classmethod
     def _unique_ids(cls, clips: list[ClipEntry]) -> list[ClipEntry]:
-        seen: set[str] = set()
-        for c in clips:
-            if c.clip_id in seen:
-                raise ValueError(f"clip id {c.clip_id!r} appears twice")
-            seen.add(c.clip_id)
-        return clips
+        return unique_clip_ids(clips)
 
 
 def load_clip_manifest(path: str | Path, check_files: bool = True) -> tuple[ClipManifest, Path]:

@@ -35,7 +35,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from data_schema._load import load_json_model
-from data_schema.clips import CLIP_ID_PATTERN
+from data_schema.clips import CLIP_ID_PATTERN, unique_clip_ids
 
 SCHEMA_ID = "toonface.stimuli/1"
 SCHEMA_FILE = Path(__file__).with_name("stimuli.schema.json")
@@ -82,12 +82,7 @@ class StimulusManifest(BaseModel):
     @field_validator("clips")
     @classmethod
     def _unique_ids(cls, clips: list[StimulusClip]) -> list[StimulusClip]:
-        seen: set[str] = set()
-        for c in clips:
-            if c.clip_id in seen:
-                raise ValueError(f"clip id {c.clip_id!r} appears twice")
-            seen.add(c.clip_id)
-        return clips
+        return unique_clip_ids(clips)
 
 
 def resolve(base: Path, p: str) -> Path:
