@@ -72,3 +72,58 @@ def test_motion_curve_without_curvature_keeps_values_and_slopes():
     for name in ("p", "smooth", "slope"):
         np.testing.assert_array_equal(getattr(lean, name), getattr(full, name))
     assert np.all(np.isfinite(full.curvature)) and np.all(np.isnan(lean.curvature))
+
+
+def _draw_queries(rng, p, count):
+    """Random queries of every kind the kernel meets: short, long (FFT), whole, flat, repeated lengths."""
+    n = p.size
+    qs = []
+    for _ in range(count):
+        kind = int(rng.integers(0, 5))
+        m = (
+            int(rng.integers(3, min(n, 60) + 1))
+            if kind < 2
+            else int(rng.integers(65, n + 1))
+            if n > 65
+            else n
+        )
+        if kind == 2:
+            q = np.full(m, float(rng.normal()))  # flat
+        elif kind == 3 and qs:
+            q = qs[-1][::-1].copy()  # a repeated length
+        else:
+            q = np.cumsum(rng.normal(size=m)) * 10 ** rng.uniform(-3, 2)
+        qs.append(q)
+    if rng.random() < 0.3:
+        qs.append(p + rng.normal(0, 1e-9, n))  # one window: numpy's BLAS path
+    if rng.random() < 0.3:
+        qs.append(p[: n // 2].copy())  # an exact match: SSE rounding to 0 or below
+    return qs
+
+
+@pytest.mark.parametrize("offset", ["mean", "start", "none"])
+def test_kernel_profiles_equal_the_numpy_form_to_the_bit(offset):
+    rng = np.random.default_rng(23)
+    for _ in range(40):
+        n = int(rng.integers(3, 400))
+        p = np.cumsum(rng.normal(size=n)) * 10 ** rng.uniform(-2, 2)
+        if rng.random() < 0.15:
+            p[: n // 3] = p[0]  # flat windows
+        qs = _draw_queries(rng, p, int(rng.integers(1, 30)))
+        qs = [q for q in qs if q.size <= n]
+        ref = naive.numpy_profiles(p, qs, offset)
+        got = distance.profiles(_motion(p), [_query(q) for q in qs], offset=offset)
+        for r, g in zip(ref, got, strict=True):
+            np.testing.assert_array_equal(g.dist, r)
+
+
+def test_pairwise_sums_are_numpys_sums():
+    from stylize.matchers._distance_kernel import PAIRWISE_MAX, pairwise_sums
+
+    rng = np.random.default_rng(7)
+    m = np.concatenate([np.arange(0, 300), rng.integers(300, PAIRWISE_MAX + 1, 60), [PAIRWISE_MAX]])
+    flat = rng.normal(size=int(m.sum())) * 10 ** rng.uniform(-6, 6, int(m.sum()))
+    first = np.cumsum(m) - m
+    got = pairwise_sums(flat, first, m)
+    want = np.array([flat[a : a + k].sum() for a, k in zip(first, m, strict=True)])
+    np.testing.assert_array_equal(got, want)

@@ -1,0 +1,132 @@
+"""Compiled kernel of the distance matcher: the paper's d(p(r), q_s) for a batch of queries.
+
+:func:`distance_matrix` replaces the numpy form of :func:`stylize.matchers.distance.profiles`
+(one window-matrix product per query length, then the SSE by cumulative sums on a padded
+(queries x starts) array, one call per step) with one loop over queries and starts.  It does
+the same IEEE operations on the same values in the same order, so the distances are those of
+the numpy form to the bit:
+
+- a dot product ``q . p[r:r+m]`` is summed term by term from the first, as numpy's matmul
+  does for the strided window matrix (not BLAS-able, so numpy's own inner loop; the caller
+  keeps numpy for the only BLAS case, a single window, and for the FFT correlations);
+- window sums are differences of running sums from zero (``np.cumsum``'s order);
+- the SSE with the offset removed and the distance ``sqrt(SSE / n(s)) / range`` are the same
+  expressions as before, evaluated left to right.
+
+:func:`pairwise_sums` is ``q.sum()`` of each query by numpy's pairwise summation.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+OFFSET_CODES = {"none": 0, "mean": 1, "start": 2}
+PAIRWISE_MAX = 8192  # numpy sums longer arrays in buffer-sized pieces: not mirrored here
+
+
+@numba.njit(cache=True)
+def _pairwise(a: NDArray[np.float64], lo: int, n: int) -> float:
+    """numpy's pairwise sum of ``a[lo:lo+n]``: 8 partial sums per block, halves above 128."""
+    if n < 8:
+        res = 0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    if n <= 128:
+        r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+        r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+        i = 8
+        stop = n - n % 8
+        while i < stop:
+            j = lo + i
+            r0 += a[j]
+            r1 += a[j + 1]
+            r2 += a[j + 2]
+            r3 += a[j + 3]
+            r4 += a[j + 4]
+            r5 += a[j + 5]
+            r6 += a[j + 6]
+            r7 += a[j + 7]
+            i += 8
+        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+        while i < n:
+            res += a[lo + i]
+            i += 1
+        return res
+    n2 = n // 2
+    n2 -= n2 % 8
+    return _pairwise(a, lo, n2) + _pairwise(a, lo + n2, n - n2)
+
+
+@numba.njit(cache=True)
+def pairwise_sums(
+    flat: NDArray[np.float64], first: NDArray[np.int64], m: NDArray[np.int64]
+) -> NDArray[np.float64]:
+    """``flat[first[i]:first[i]+m[i]].sum()`` for every i, numpy's order (``m[i] <= PAIRWISE_MAX``)."""
+    out = np.empty(first.size)
+    for i in range(first.size):
+        out[i] = _pairwise(flat, first[i], m[i])
+    return out
+
+
+@numba.njit(cache=True)
+def distance_matrix(
+    p: NDArray[np.float64],
+    flat: NDArray[np.float64],
+    first: NDArray[np.int64],
+    m: NDArray[np.int64],
+    qsum: NDArray[np.float64],
+    qsq: NDArray[np.float64],
+    given: NDArray[np.bool_],
+    dots: NDArray[np.float64],
+    offset: int,
+    scale: float,
+) -> NDArray[np.float64]:
+    """(queries x starts) distances ``sqrt(SSE(r) / m) / scale``, padded past each last start.
+
+    Query ``i`` is ``flat[first[i]:first[i]+m[i]]`` with sum ``qsum[i]`` and squared norm
+    ``qsq[i]``; its dot products with the windows of ``p`` are read from ``dots[i]`` where
+    ``given[i]``, else summed here.  ``offset`` is an :data:`OFFSET_CODES` value (module
+    docstring of :mod:`stylize.matchers.distance`).  Entries past a query's last start are
+    left unset.
+    """
+    n = p.size
+    csum = np.empty(n + 1)
+    csum2 = np.empty(n + 1)
+    csum[0] = 0.0
+    csum2[0] = 0.0
+    for i in range(n):
+        csum[i + 1] = csum[i] + p[i]
+        csum2[i + 1] = csum2[i] + p[i] * p[i]
+    out = np.empty((first.size, n))
+    for i in range(first.size):
+        mi = m[i]
+        f = first[i]
+        mm = float(mi)
+        qs, qq = qsum[i], qsq[i]
+        qm = qs / mm
+        q0 = flat[f]
+        asum = qs - mm * q0
+        asq = qq - 2 * q0 * qs + mm * q0 * q0
+        for r in range(n - mi + 1):
+            if given[i]:
+                dot = dots[i, r]
+            else:
+                dot = 0.0
+                for j in range(mi):
+                    dot += flat[f + j] * p[r + j]
+            s1 = csum[r + mi] - csum[r]
+            s2 = csum2[r + mi] - csum2[r]
+            if offset == 0:
+                sse = qq + s2 - 2 * dot
+            elif offset == 1:
+                sse = (qq - qs * qm) + (s2 - s1 * s1 / mm) - 2 * (dot - qm * s1)
+            else:
+                pr = p[r]
+                sse = asq + s2 - 2 * pr * s1 + mm * pr * pr - 2 * (dot - q0 * s1 - pr * asum)
+            if sse < 0.0:  # np.maximum(sse, 0.0): keeps -0.0 and NaN as numpy does
+                sse = 0.0
+            out[i, r] = np.sqrt(sse / mm) / scale
+    return out
