@@ -110,13 +110,19 @@ def distance_matrix(
         q0 = flat[f]
         asum = qs - mm * q0
         asq = qq - 2 * q0 * qs + mm * q0 * q0
-        for r in range(n - mi + 1):
-            if given[i]:
-                dot = dots[i, r]
-            else:
-                dot = 0.0
-                for j in range(mi):
-                    dot += flat[f + j] * p[r + j]
+        last = n - mi + 1
+        if given[i]:
+            acc = dots[i, :last]
+        else:
+            # every start's dot product at once, term j for all starts in turn: each start's
+            # terms are still added one by one from the first (SIMD across starts only)
+            acc = np.zeros(last)
+            for j in range(mi):
+                qj = flat[f + j]
+                for r in range(last):
+                    acc[r] += qj * p[r + j]
+        for r in range(last):
+            dot = acc[r]
             s1 = csum[r + mi] - csum[r]
             s2 = csum2[r + mi] - csum2[r]
             if offset == 0:
