@@ -98,16 +98,6 @@ def test_a_bound_drops_only_chains_that_cannot_come_within_it():
             assert not np.any(cost[s] <= bound[s])
 
 
-def test_first_min_is_min_and_first_argmin():
-    rng = np.random.default_rng(8)
-    for d in range(1, 9):
-        c = np.round(rng.normal(size=(d, 4, 23)), 1).astype(np.float32)  # rounded: many ties
-        c[rng.random(c.shape) < 0.2] = np.inf
-        best, first = hmm._first_min(c)
-        np.testing.assert_array_equal(best, c.min(axis=0))
-        np.testing.assert_array_equal(first, c.argmin(axis=0))
-
-
 def test_lock_step_of_several_motion_curves_equals_one_at_a_time():
     rng = np.random.default_rng(31)
     requests = []
@@ -138,3 +128,15 @@ def test_lock_step_of_several_motion_curves_equals_one_at_a_time():
                 tb, fb = b.time_map(int(e))
                 assert np.array_equal(ta, tb) and np.array_equal(fa, fb)
     assert seen > 0
+
+
+def test_nearest_distances_equal_brute_force():
+    from stylize.matchers._viterbi_kernel import nearest_distances
+
+    rng = np.random.default_rng(5)
+    for m in (1, 2, 7, 60):
+        pts = np.round(rng.normal(size=(m, 3)), 1)  # rounded: ties in the sweep coordinate
+        pts[: m // 3, 0] = 0.5  # a run of equal first coordinates
+        qs = np.concatenate([np.round(rng.normal(size=(40, 3)), 1), pts[:3]])  # some exact hits
+        brute = np.sqrt(((qs[:, None, :] - pts[None, :, :]) ** 2).sum(axis=2)).min(axis=1)
+        np.testing.assert_allclose(nearest_distances(pts, qs), brute, rtol=1e-14, atol=0)

@@ -42,10 +42,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from stylize.errors import ToonfaceError
 from stylize.matchers import MotionCurve, Profile, Query
+from stylize.matchers._viterbi_kernel import nearest_distances, viterbi_chains
 
 
 def node_indices(span: int, step: int) -> NDArray[np.int64]:
@@ -64,31 +64,6 @@ def features(
 ) -> NDArray[np.float64]:
     """phi = [x, h x', h^2 x''] stacked on the last axis."""
     return np.stack([x, h * dx, h * h * ddx], axis=-1)
-
-
-def _first_min(c: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
-    """``(c.min(axis=0), c.argmin(axis=0))`` for a few rows ``c[k]``, by a knockout of pairs.
-
-    The right one of a pair wins only if strictly smaller, so the first of
-    equal minima wins, as ``argmin``'s does; faster than ``argmin`` over the
-    first axis, which copies the array to a transposed layout.
-    """
-    vals = [c[k] for k in range(c.shape[0])]
-    idx: list[NDArray[np.intp] | int] = list(range(c.shape[0]))
-    while len(vals) > 1:
-        nv, ni = [], []
-        for a in range(0, len(vals) - 1, 2):
-            right = vals[a + 1] < vals[a]
-            nv.append(np.minimum(vals[a], vals[a + 1]))
-            ni.append(np.where(right, idx[a + 1], idx[a]))
-        if len(vals) % 2:
-            nv.append(vals[-1])
-            ni.append(idx[-1])
-        vals, idx = nv, ni
-    first = idx[0]
-    if isinstance(first, int):  # a single row
-        first = np.full(vals[0].shape, first, dtype=np.intp)
-    return np.array(vals[0], copy=True), first
 
 
 def viterbi_batch(
@@ -158,166 +133,103 @@ def viterbi_multi(
     """:func:`viterbi_batch` for chains against several motion curves at once (lock step).
 
     Chain ``s`` runs against motion curve ``motion_of[s]`` (``phi_ps``, ``ps``
-    and ``breaks`` are per motion curve).  The states of shorter motion
-    curves are padded on the right with states of infinite cost that no jump
-    reaches a real state from (jumps only go forward), so every chain's
-    costs, first states and paths are those of :func:`viterbi_batch` on its
-    own motion curve, to the bit; only numpy's per-call overhead is shared.
-    Returned costs and starts have the length of the chain's motion curve.
+    and ``breaks`` are per motion curve).  Each chain's recursion is the
+    compiled :func:`stylize.matchers._viterbi_kernel.viterbi_chain`; what is
+    shared per motion curve (its features and jump costs in ``dtype``, the
+    nearest features of the bound) is set up once.  Every chain's costs, first states
+    and paths are those of :func:`viterbi_batch` on its own motion curve, to
+    the bit.  Returned costs and starts have the length of the chain's
+    motion curve.
     """
-    ms = [x.size for x in ps]
-    m = max(ms)
-    S = len(q)
-    K = len(ps)
-    multi = K > 1
+    S, K = len(q), len(ps)
     breaks = [None] * K if breaks is None else breaks
-    # Longest chains first: the chains still running at node i are a prefix.
-    order = np.argsort([-len(x) for x in q], kind="stable")
-    lens = np.array([len(q[s]) for s in order])
-    mot = np.asarray(motion_of, dtype=np.int64)[order]
-    nmax = int(lens[0])
-    PQ = np.zeros((S, nmax, 3), dtype=dtype)
-    DQ = np.zeros((S, nmax), dtype=dtype)
-    for r, s in enumerate(order):
-        PQ[r, : lens[r]] = phi_q[s]
-        DQ[r, 1 : lens[r]] = lam[s] * np.abs(np.diff(q[s]))
-    # motion features per motion curve, padded with inf states (emission inf there)
-    PM = np.full((3, K, m), np.inf, dtype=dtype)
-    for k_, fp in enumerate(phi_ps):
-        PM[:, k_, : ms[k_]] = fp.T.astype(dtype)
-    P0, P1, P2 = PM[0], PM[1], PM[2]
-
-    def emission(i: int, rows: slice | NDArray[np.int64]) -> NDArray[np.float64]:
-        # ||phi_q(i) - phi_p(j)|| for the running chains and every frame j
-        if multi:  # the same arithmetic on gathered rows, in place
-            mr = mot[rows]
-            e = P0.take(mr, axis=0)
-            e -= PQ[rows, i, 0, None]
-            np.square(e, out=e)
-            for P, c in ((P1, 1), (P2, 2)):
-                f = P.take(mr, axis=0)
-                f -= PQ[rows, i, c, None]
-                np.square(f, out=f)
-                e += f
-        else:
-            e = (P0 - PQ[rows, i, 0, None]) ** 2
-            e += (P1 - PQ[rows, i, 1, None]) ** 2
-            e += (P2 - PQ[rows, i, 2, None]) ** 2
-        return np.sqrt(e)
-
-    limit = None
-    if bound is not None:
-        # lower bound of what nodes i+1.. still add: each node's smallest emission, its
-        # nearest motion feature (k-d tree on the very float values the costs use)
-        emin = np.zeros((S, nmax))
-        for k_ in range(K):
-            mine = np.flatnonzero(mot == k_)
-            if mine.size:
-                tree = cKDTree(PM[:, k_, : ms[k_]].T.astype(float))
-                emin[mine] = tree.query(PQ[mine].reshape(-1, 3).astype(float))[0].reshape(mine.size, nmax)
-        emin[np.arange(nmax)[None, :] >= lens[:, None]] = 0.0
-        rest = np.cumsum(emin[:, ::-1], axis=1)[:, ::-1]
-        rest = np.concatenate([rest[:, 1:], np.zeros((S, 1))], axis=1)
-        b = np.asarray(bound, dtype=float)[order][:, None]
-        limit = b * (1.0 + 1e-4) + 1e-12 - rest * (1.0 - 1e-4)
-
-    D = min(band, max(ms) - 1)
-    # jump costs by target state, per motion curve: J[k, c, j] = |p(j) - p(j - d)| (d = D - k),
-    # inf where j < d, where the jump crosses a break and on padded states
-    JM = np.full((D, K, m), np.inf, dtype=dtype)
-    for k_, (pk, bk) in enumerate(zip(ps, breaks, strict=True)):
-        mk = pk.size
-        jumps = [np.abs(pk[d:] - pk[:-d]).astype(dtype) for d in range(1, min(band, mk - 1) + 1)]
-        if bk is not None and bk.any():
-            cb = np.concatenate([[0], np.cumsum(bk)])
-            for d in range(1, len(jumps) + 1):
-                crossed = cb[d:] - cb[:-d] > 0
-                jumps[d - 1] = np.where(crossed, np.inf, jumps[d - 1]).astype(dtype)
-        for d in range(1, len(jumps) + 1):
-            JM[D - d, k_, d:mk] = jumps[d - 1]
-    # Costs live in rows padded with D inf columns on the left, so that the cost of the
-    # source state j - d of every jump d is one strided view: V[k, a, j] = cost[a, j - (D - k)].
-    cpad = np.full((S, D + m), np.inf, dtype=dtype)
-    cpad[:, D:] = emission(0, slice(0, S))
-    J = JM  # (D, K, m): with several motion curves the running chains' rows are gathered per step
-    darg = (D - np.arange(D)).astype(np.int16)
-    start = np.tile(np.arange(m, dtype=np.int32), (S, 1))
-    backs: list[NDArray[np.int16]] = []
-    back_rows: list[NDArray[np.int64] | None] = []  # rows of backs[i] when chains were dropped
-    dead_cost = np.full(m, np.inf)
-    cost_out: list[NDArray[np.float64]] = [dead_cost] * S
-    start_out: list[NDArray[np.int64]] = [np.zeros(m, dtype=np.int64)] * S
-    rows = np.arange(S)  # sorted-order rows still running, ascending (so longest first)
-    pruned = False  # rows is then an index array, not a prefix
-
-    def prune(i: int) -> None:
-        nonlocal cpad, start, rows, pruned
-        live = cpad[:, D:].min(axis=1) <= limit[rows, i]
-        if not live.all():
-            cpad, start, rows = cpad[live], start[live], rows[live]
-            pruned = True
-
-    if limit is not None:
-        prune(0)
-    cols = np.arange(m)
-    item = cpad.itemsize
-    for i in range(1, nmax):
-        if rows.size == 0:
-            break
-        if lens[rows[-1]] <= i:  # chains that ended at node i - 1 (a suffix of rows)
-            ended = lens[rows] <= i
-            for c in np.flatnonzero(ended):
-                cost_out[rows[c]], start_out[rows[c]] = cpad[c, D:], start[c]
-            keep = ~ended
-            cpad, start, rows = cpad[keep], start[keep], rows[keep]
-            if rows.size == 0:
-                break
-        active = rows.size
-        sel: slice | NDArray[np.int64] = rows if pruned else slice(0, active)
-        dq = DQ[sel, i, None]
-        V = np.ndarray((D, active, m), dtype=dtype, buffer=cpad, strides=(item, cpad.strides[0], item))
-        if multi:
-            cand = J.take(mot[sel], axis=1)
-            cand -= dq[None]
-        else:
-            cand = np.subtract(J, dq[None])
-        np.abs(cand, out=cand)
-        cand += V
-        # the first minimum is the longest jump: ties keep it, as the reference does
-        best, first = _first_min(cand)
-        arg = darg[first]
-        arg[~(best < np.inf)] = 0
-        nxt = np.empty((active, D + m), dtype=dtype)
-        nxt[:, :D] = np.inf
-        np.add(best, emission(i, sel), out=nxt[:, D:])
-        cpad = nxt
-        src = cols - arg
-        src += (np.arange(active) * m)[:, None]
-        start = np.take(start, src)
-        backs.append(arg)
-        back_rows.append(rows if pruned else None)
-        if limit is not None and (i % 4 == 0 or i == nmax - 1):
-            prune(i)
-    for c, r in enumerate(rows):
-        cost_out[r], start_out[r] = cpad[c, D:], start[c]
-
-    inv = np.empty(S, dtype=np.int64)
-    inv[order] = np.arange(S)
+    mot = np.asarray(motion_of, dtype=np.int64)
+    ms = np.array([x.size for x in ps], dtype=np.int64)
+    m = int(ms.max())
+    lens = np.array([len(x) for x in q], dtype=np.int64)
+    nmax = int(lens.max()) if S else 0
+    D = max(min(band, m - 1), 1)
+    # per motion curve, padded to m states: features and jump costs in dtype
+    PM = np.full((K, 3, m), np.inf, dtype=dtype)
+    JM = np.full((K, D, m), np.inf, dtype=dtype)
+    for k, (pk, fp, bk) in enumerate(zip(ps, phi_ps, breaks, strict=True)):
+        PM[k, :, : ms[k]] = fp.T
+        J = _jump_costs(pk, band, bk, dtype)
+        JM[k, : J.shape[0], : ms[k]] = J
+    qoff = np.concatenate([[0], np.cumsum(lens)])
+    PQ = np.concatenate([np.asarray(x, dtype=float).reshape(-1, 3) for x in phi_q]).astype(dtype)
+    qall = np.concatenate([np.asarray(x, dtype=float) for x in q])
+    dqf = np.repeat(np.asarray(lam, dtype=float), lens) * np.abs(np.diff(qall, prepend=0.0))
+    dqf[qoff[:-1]] = 0.0  # each chain's first node has no step before it
+    DQ = dqf.astype(dtype)
+    use = bound is not None
+    limit = _limits(PM, ms, mot, PQ, qoff, bound) if use else np.zeros(0)
+    cost = np.empty((S, m), dtype=dtype)
+    start = np.empty((S, m), dtype=np.int64)
+    room = int(np.sum((lens - 1) * ms[mot]))
+    backs = np.empty(room, dtype=np.int16)
+    back_at = np.empty(S, dtype=np.int64)
+    viterbi_chains(PM, JM, ms, mot, PQ, DQ, qoff, limit, use, 4, nmax - 1, cost, start, backs, back_at)
 
     def back(s: int, end: int) -> NDArray[np.int64]:
-        r = int(inv[s])
-        n = int(lens[r])
+        n, M = int(lens[s]), int(ms[mot[s]])
+        bk = backs[back_at[s] : back_at[s] + (n - 1) * M].reshape(n - 1, M)
         states = np.empty(n, dtype=np.int64)
         states[-1] = end
         for i in range(n - 1, 0, -1):
-            br = back_rows[i - 1]
-            c = r if br is None else int(np.searchsorted(br, r))
-            states[i - 1] = states[i] - int(backs[i - 1][c, states[i]])
+            states[i - 1] = states[i] - int(bk[i - 1, states[i]])
         return states
 
-    mo = np.asarray(motion_of, dtype=np.int64)
-    cost = [cost_out[inv[s]][: ms[mo[s]]] for s in range(S)]
-    return cost, [start_out[inv[s]][: ms[mo[s]]] for s in range(S)], back
+    return [cost[s, : ms[mot[s]]] for s in range(S)], [start[s, : ms[mot[s]]] for s in range(S)], back
+
+
+def _jump_costs(
+    p: NDArray[np.float64], band: int, breaks: NDArray[np.bool_] | None, dtype: type
+) -> NDArray[np.float64]:
+    """(D, M): ``|p(j) - p(j - d)|`` for jumps d = 1..D into state j, in ``dtype``; inf where
+    ``j < d`` and where the jump crosses a break."""
+    m = p.size
+    D = max(min(band, m - 1), 0)
+    J = np.full((D, m), np.inf, dtype=dtype)
+    cb = np.concatenate([[0], np.cumsum(breaks)]) if breaks is not None and breaks.any() else None
+    for d in range(1, D + 1):
+        jd = np.abs(p[d:] - p[:-d]).astype(dtype)
+        if cb is not None:
+            jd = np.where(cb[d:] - cb[:-d] > 0, np.inf, jd).astype(dtype)
+        J[d - 1, d:] = jd
+    return J
+
+
+def _limits(
+    PM: NDArray[np.float64],
+    ms: NDArray[np.int64],
+    mot: NDArray[np.int64],
+    PQ: NDArray[np.float64],
+    qoff: NDArray[np.int64],
+    bound: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Per chain node (the rows of ``PQ``), the largest cost so far that can still end within ``bound``.
+
+    What nodes i+1.. still add is at least each node's smallest emission, its
+    nearest motion feature (:func:`~stylize.matchers._viterbi_kernel.nearest_distances` on the
+    very float values the costs use); transitions cost >= 0.  A 1e-4 relative margin covers rounding.
+    """
+    lens = np.diff(qoff)
+    chain = np.repeat(np.arange(lens.size), lens)
+    emin = np.zeros(PQ.shape[0])
+    node_mot = mot[chain]
+    for k in np.unique(mot):
+        rows = np.flatnonzero(node_mot == k)
+        emin[rows] = nearest_distances(PM[k, :, : ms[k]].T.astype(float), PQ[rows].astype(float))
+    # rest[i] = sum of emin over the chain's nodes after i: a reversed running sum per chain
+    # (on rows padded with zeros, as cumsum adds: in order), zero at each chain's last node
+    local = np.arange(PQ.shape[0]) - np.repeat(qoff[:-1], lens)
+    E = np.zeros((lens.size, int(lens.max())))
+    E[chain, local] = emin
+    tail = np.cumsum(E[:, ::-1], axis=1)[:, ::-1]
+    rest = np.concatenate([tail[:, 1:], np.zeros((lens.size, 1))], axis=1)[chain, local]
+    b = np.repeat(np.asarray(bound, dtype=float), lens)
+    return b * (1.0 + 1e-4) + 1e-12 - rest * (1.0 - 1e-4)
 
 
 def profiles(
@@ -454,6 +366,17 @@ class _Prepared:
         ]
 
 
+def _gradient_runs(
+    f: NDArray[np.float64], first: NDArray[np.int64], last: NDArray[np.int64]
+) -> NDArray[np.float64]:
+    """``np.gradient`` of each run ``f[first[r]:last[r] + 1]`` (at least 2 samples), all at once."""
+    g = np.empty_like(f)
+    g[1:-1] = (f[2:] - f[:-2]) / 2.0
+    g[first] = (f[first + 1] - f[first]) / 1.0
+    g[last] = (f[last] - f[last - 1]) / 1.0
+    return g
+
+
 def _prepare(
     motion: MotionCurve,
     queries: Sequence[Query],
@@ -476,17 +399,22 @@ def _prepare(
     nodes: list[NDArray[np.int64]] = [np.empty(0, dtype=np.int64)] * S
     phi_q: list[NDArray[np.float64]] = [np.empty((0, 3))] * S
     qv: list[NDArray[np.float64]] = [np.empty(0)] * S
-    by_span: dict[int, list[int]] = {}
-    for s, qq in enumerate(queries):
-        by_span.setdefault(qq.span, []).append(s)
-    for span, group in by_span.items():  # queries of one span together: one gradient each
-        Q = np.stack([queries[s].q for s in group])
-        d1 = np.gradient(Q, axis=1)
-        d2 = np.gradient(d1, axis=1)
-        idx = node_indices(span, hmm_step)
-        F = features(Q[:, idx], d1[:, idx], d2[:, idx], h)
-        for row, s in enumerate(group):
-            nodes[s], phi_q[s], qv[s] = idx, F[row], Q[row, idx]
+    # every query's derivatives in one pass over their samples laid end to end: np.gradient's
+    # central differences inside, one-sided ones at each query's ends (the same arithmetic)
+    sizes = np.array([qq.m for qq in queries])
+    first = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    last = first + sizes - 1
+    flat = np.concatenate([qq.q for qq in queries])
+    d1 = _gradient_runs(flat, first, last)
+    d2 = _gradient_runs(d1, first, last)
+    node_of = [node_indices(qq.span, hmm_step) for qq in queries]
+    at = np.concatenate([ix + f for ix, f in zip(node_of, first, strict=True)])
+    F = features(flat[at], d1[at], d2[at], h)
+    qall = flat[at]
+    o = 0
+    for s, ix in enumerate(node_of):
+        nodes[s], phi_q[s], qv[s] = ix, F[o : o + ix.size], qall[o : o + ix.size]
+        o += ix.size
     lams = []
     for qq in queries:
         qs = qq.segment.curve_step_rms
