@@ -78,7 +78,7 @@ def test_float32_costs_agree_with_float64():
     assert s32[0][end] == s64[0][end]
 
 
-def test_a_bound_drops_only_chains_that_cannot_come_within_it():
+def test_a_bound_drops_only_paths_that_cannot_come_within_it():
     rng = np.random.default_rng(21)
     phi_p, p, _, _ = _random_problem(rng, 60, 2)
     chains = [_random_problem(rng, 60, int(rng.integers(3, 20))) for _ in range(8)]
@@ -90,8 +90,13 @@ def test_a_bound_drops_only_chains_that_cannot_come_within_it():
     cost, start, back = hmm.viterbi_batch(phi_p, p, phi_q, q, lam, band=4, bound=bound)
     for s in range(8):
         if s % 2 == 0:
-            np.testing.assert_array_equal(cost[s], free[s])
-            ok = np.flatnonzero(free[s] <= bound[s])
+            within = free[s] <= bound[s]
+            np.testing.assert_array_equal(cost[s][within], free[s][within])
+            # beyond the bound a state's cost is the same or inf (a pruned path), never another value
+            beyond = cost[s][~within]
+            assert np.all(~np.isfinite(beyond) | (beyond == free[s][~within]))
+            assert np.all(cost[s][~within] > bound[s])
+            ok = np.flatnonzero(within)
             assert ok.size and all(start[s][e] == fs[s][e] for e in ok)
             assert all(list(back(s, int(e))) == list(fb(s, int(e))) for e in ok)
         else:

@@ -55,18 +55,34 @@ def viterbi_chain(
         e2 = phi_p[2, j] - phi_q[0, 2]
         e = e + e2 * e2
         prev[j] = np.sqrt(e)
+        if use_limit and not prev[j] <= limit[0]:
+            prev[j] = inf  # no path through this state can end within the bound
         s_prev[j] = j
         if prev[j] < low:
             low = prev[j]
-    if use_limit and not low <= limit[0]:
+    if use_limit and not low < inf:
         cost[:] = inf
         start[:] = 0
         return False
+    # states lo..hi bound the finite costs of the node before; only lo+1..hi+D can be reached
+    lo, hi = M, -1
+    for j in range(M):
+        if prev[j] < inf:
+            if j < lo:
+                lo = j
+            hi = j
     for i in range(1, n):
         d_q = dq[i]
         q0, q1, q2 = phi_q[i, 0], phi_q[i, 1], phi_q[i, 2]
         low = inf
+        j0, j1 = lo + 1, min(M - 1, hi + D)
+        nlo, nhi = M, -1
         for j in range(M):
+            if j < j0 or j > j1:  # unreachable: what the full recursion gives it
+                nxt[j] = inf
+                back[i - 1, j] = 0
+                s_next[j] = s_prev[j]
+                continue
             best = inf
             arg = 0
             for d in range(D, 0, -1):  # longest jump first: it keeps ties
@@ -76,6 +92,11 @@ def viterbi_chain(
                 if c < best:
                     best = c
                     arg = d
+            back[i - 1, j] = arg
+            s_next[j] = s_prev[j - arg]
+            if not best < inf:  # no path reaches this state (inf + emission is inf)
+                nxt[j] = inf
+                continue
             e0 = phi_p[0, j] - q0
             e = e0 * e0
             e1 = phi_p[1, j] - q1
@@ -83,16 +104,23 @@ def viterbi_chain(
             e2 = phi_p[2, j] - q2
             e = e + e2 * e2
             nxt[j] = best + np.sqrt(e)
-            back[i - 1, j] = arg
-            s_next[j] = s_prev[j - arg]
+            if use_limit and not nxt[j] <= limit[i]:
+                nxt[j] = inf
+                continue
             if nxt[j] < low:
                 low = nxt[j]
+            if j < nlo:
+                nlo = j
+            nhi = j
         prev, nxt = nxt, prev
         s_prev, s_next = s_next, s_prev
-        if use_limit and (i % check_every == 0 or i == check_last) and not low <= limit[i]:
-            cost[:] = inf
-            start[:] = 0
-            return False
+        if not low < inf:
+            if use_limit:
+                cost[:] = inf
+                start[:] = 0
+                return False
+            nlo, nhi = 0, -1  # nothing finite: every later state is unreachable
+        lo, hi = nlo, nhi
     cost[:] = prev
     start[:] = s_prev
     return True

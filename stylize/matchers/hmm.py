@@ -91,12 +91,13 @@ def viterbi_batch(
         fifth faster, same matches on the real take; the cost per node is
         then good to ~1e-6 relative), the exactness tests float64.
     bound : (S,) optional; the largest path cost of interest per chain.  A
-        chain is dropped as soon as no path can end within it: every state's
-        cost so far plus the smallest emission of each node still to come
-        (transitions cost >= 0) exceeds ``bound`` (with a 1e-4 relative
-        margin for rounding).  Its costs are then all ``inf``; the costs,
-        starts and paths of every chain still running are those without a
-        bound, exactly.
+        state is dropped (its cost set to ``inf``) as soon as no path
+        through it can end within it: its cost so far plus the smallest
+        emission of each node still to come (transitions cost >= 0) exceeds
+        ``bound`` (with a 1e-4 relative margin for rounding); a chain with no
+        state left stops.  The costs, starts and paths of every end state
+        within ``bound`` are those without a bound, exactly; the others are
+        their own or ``inf``.
 
     Returns
     -------
@@ -251,8 +252,8 @@ def profiles(
     bool per edge between frames) says which edges are still uncovered:
     the chain is then solved on the uncovered runs only, so every path it
     returns can still be accepted, at a fraction of the cost.  With
-    ``threshold`` (the coverage's), a chain no path of which can come within
-    it is dropped early (``bound`` of :func:`viterbi_batch`): its distances
+    ``threshold`` (the coverage's), a path that can no longer come within
+    it is dropped early (``bound`` of :func:`viterbi_batch`): some distances
     are then ``inf`` instead of values above the threshold, which the
     coverage could not accept anyway.
     """
