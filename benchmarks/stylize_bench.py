@@ -11,11 +11,18 @@ Options: ``--channels N`` channels for the database-size series (default 8),
 ``--sizes 1 10 60``, ``--skip-naive``, ``--methods distance sax hmm``,
 ``--repeat N`` runs per method on the real take (default 3; best and median
 are printed, since other work on the machine makes single runs noisy).
+
+The matchers' compiled kernels (numba) are loaded from their cache on a
+process's first call; the in-process tables time warm runs, and the
+"fresh process" table times each method's first call in a new Python
+process (imports and the kernels' load included), as one ``toonface
+stylize`` command pays it.
 """
 
 from __future__ import annotations
 
 import argparse
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -50,21 +57,59 @@ def real_take_table(take, db, methods, repeat):
         f"against the embedded 1-minute database (best and median of {repeat} runs)\n"
     )
     print(
-        "| method | CPU s best | CPU s median | wall s best | wall s median | keys in | keys out | "
-        "reduction | RMS | max dev | matches |"
+        "Each run gets a newly loaded database, so nothing derived from the database is reused; "
+        "the last column reruns on one database object, which a caller stylizing many takes "
+        "against one database gets.\n"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print(
+        "| method | CPU s best | CPU s median | wall s best | wall s median | keys in | keys out | "
+        "reduction | RMS | max dev | matches | CPU s best, database reused |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for m in methods:
-        walls, cpus = [], []
+        walls, cpus, warm = [], [], []
         for _ in range(repeat):
-            (_, rep), wall, cpu = timed(stylize, take, db, m)
+            fresh = load_database()
+            (_, rep), wall, cpu = timed(stylize, take, fresh, m)
             walls.append(wall)
             cpus.append(cpu)
+        stylize(take, db, m)  # the database's first use
+        for _ in range(repeat):
+            warm.append(timed(stylize, take, db, m)[2])
         t = rep.total
         print(
             f"| {m} | {min(cpus):.2f} | {np.median(cpus):.2f} | {min(walls):.2f} | {np.median(walls):.2f} | "
-            f"{t.keys_in} | {t.keys_out} | {t.reduction:.1%} | {t.rms:.4f} | {t.max_dev:.3f} | {t.matches} |"
+            f"{t.keys_in} | {t.keys_out} | {t.reduction:.1%} | {t.rms:.4f} | {t.max_dev:.3f} | {t.matches} | "
+            f"{min(warm):.2f} |"
         )
+
+
+FRESH = """
+import sys, time
+c0 = time.process_time()
+sys.path.insert(0, {repo!r})
+from stylize.examples import load_database
+from stylize.formats import read_take
+from stylize.pipeline import stylize
+take, db = read_take({take!r}), load_database()
+c1 = time.process_time()
+stylize(take, db, {method!r})
+c2 = time.process_time()
+stylize(take, db, {method!r})
+c3 = time.process_time()
+print(c1 - c0, c2 - c1, c3 - c2)
+"""
+
+
+def fresh_table(methods):
+    print("\n## Fresh process: a method's first call in a new Python process (CPU s)\n")
+    print("| method | imports + reading take and database | first stylize | second stylize |")
+    print("|---|---|---|---|")
+    for m in methods:
+        code = FRESH.format(repo=str(REPO), take=str(TAKE), method=m)
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+        a, b, c = (float(x) for x in out.stdout.split())
+        print(f"| {m} | {a:.2f} | {b:.2f} | {c:.2f} |")
 
 
 def size_table(take, db, methods, sizes, n_channels):
@@ -92,6 +137,9 @@ def naive_table(take, db):
     segs = [s for s in segs if s.span_frames(take.fps) < 120][:24]
     queries = make_queries(segs, take.fps, motion.n, (1.0,))
     p = motion.p
+    # one warm-up call each, so that no compiled kernel's first load is timed
+    distance.profiles(motion, queries)
+    sax.profiles(motion, queries[:2], alphabet=5, paa=4, threshold=0.6)
 
     prof, _, fast = timed(distance.profiles, motion, queries)
     ref, _, slow = timed(lambda: [naive_sse.sse_scan(p, q.q) for q in queries])
@@ -115,6 +163,7 @@ def naive_table(take, db):
         d1 = np.gradient(q.q)
         chains.append((hmm.features(q.q, d1, np.gradient(d1), h)[idx], q.q[idx]))
     lam = np.ones(len(few))
+    hmm.viterbi_batch(phi_p, motion.smooth, [c[0] for c in chains], [c[1] for c in chains], lam, 4)
     (cost, _, _), _, fast = timed(
         hmm.viterbi_batch,
         phi_p,
@@ -151,6 +200,7 @@ def main() -> None:
     import os
 
     print(f"# stylize benchmark ({os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at start)")
+    fresh_table(args.methods)
     real_take_table(take, db, args.methods, args.repeat)
     if not args.skip_naive:
         naive_table(take, db)
