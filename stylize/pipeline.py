@@ -39,7 +39,7 @@ from stylize.params import (
     Params,
     build_parser,
 )
-from stylize.segmentation import ExampleSegment, segment_dictionary
+from stylize.segmentation import ExampleSegment, segment_dictionary, span_table
 from stylize.warping import assemble
 
 __all__ = [
@@ -149,13 +149,16 @@ def _curve_steps(
         if method == "sax":
             kw["cache"] = {}
         tables: dict = {}
+        spans = span_table(segments, fps, scales)  # every segment's span at every scale, once
+        shortest = spans[:, list(scales).index(min(scales))]
         for c0 in range(0, len(segments), CHUNK):
             gap = cov.largest_gap()
             if gap < 2:
                 break
             # Only segments that can still fit somewhere are compared (longest first).
-            chunk = [sg for sg in segments[c0 : c0 + CHUNK] if sg.span_frames(fps, min(scales)) <= gap]
-            queries = make_queries(chunk, fps, gap + 1, scales, tables)
+            fit = c0 + np.flatnonzero(shortest[c0 : c0 + CHUNK] <= gap)
+            chunk = [segments[i] for i in fit.tolist()]
+            queries = make_queries(chunk, fps, gap + 1, scales, tables, spans[fit])
             if queries:
                 if method == "hmm":
                     kw = dict(kw, free=cov.used == 0)

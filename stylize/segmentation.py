@@ -18,7 +18,7 @@ Where a curve is split
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Literal
@@ -26,8 +26,9 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from stylize._curve_table_kernel import table_parameters, table_points
 from stylize.errors import ToonfaceError
-from stylize.model import INTERPOLATIONS, Curve, Database, Key, bezier_point
+from stylize.model import INTERPOLATIONS, Curve, Database, Key
 
 Split = Literal["salient", "middle"]
 
@@ -51,6 +52,17 @@ class ExampleSegment:
     motion_fps : float
         Frame rate of the motion curve it will be matched against (for
         :attr:`curve_step_rms`, the HMM's lambda).
+
+    Attributes
+    ----------
+    origin : float
+        Time of the segment's first key in the parent curve.
+    duration : float
+        Length in example frames (last key's time minus ``origin``).
+
+    Both are set once on construction: every round of the greedy coverage reads
+    them for every segment (plain attributes, not cached properties, which cost a
+    lock per read in Python 3.11).
     """
 
     channel: str
@@ -60,11 +72,14 @@ class ExampleSegment:
     fps: float
     parent: Curve = field(repr=False)
     motion_fps: float = 60.0
+    origin: float = field(init=False, repr=False)
+    duration: float = field(init=False, repr=False)
 
-    @cached_property
-    def origin(self) -> float:
-        """Time of the segment's first key in the parent curve."""
-        return self.parent.keys[self.first].time
+    def __post_init__(self) -> None:
+        keys = self.parent.keys
+        t0 = keys[self.first].time
+        object.__setattr__(self, "origin", t0)
+        object.__setattr__(self, "duration", keys[self.last].time - t0)
 
     @cached_property
     def curve_step_rms(self) -> float:
@@ -80,11 +95,6 @@ class ExampleSegment:
     @property
     def n_keys(self) -> int:
         return self.last - self.first + 1
-
-    @cached_property
-    def duration(self) -> float:
-        """Length in example frames."""
-        return self.parent.keys[self.last].time - self.origin
 
     def seconds(self) -> float:
         return self.duration / self.fps
@@ -110,6 +120,20 @@ class ExampleSegment:
         return sample_curve(self.parent, self.sample_times(span) + self.origin)
 
 
+def span_table(
+    segments: Sequence[ExampleSegment], motion_fps: float, scales: Sequence[float]
+) -> NDArray[np.int64]:
+    """``segments[i].span_frames(motion_fps, scales[j])`` for every segment and scale, (segments x scales).
+
+    The same expression elementwise (``round`` half to even as Python's), once per
+    dictionary instead of once per segment, scale and round of the greedy coverage.
+    """
+    dur = np.fromiter((sg.duration for sg in segments), float, len(segments))
+    fps = np.fromiter((sg.fps for sg in segments), float, len(segments))
+    s = np.asarray(scales, dtype=float)
+    return np.maximum(1, np.rint(((dur / fps) * motion_fps)[:, None] * s[None, :])).astype(np.int64)
+
+
 def sample_curve(curve: Curve, t: NDArray[np.float64]) -> NDArray[np.float64]:
     """``curve.evaluate(t)`` (the model's Blender 5 evaluation) for an array of frames."""
     return curve.evaluate(np.asarray(t, dtype=float)) if np.size(t) else np.empty(0)
@@ -129,28 +153,24 @@ def curve_table(curve: Curve, per_frame: float) -> tuple[NDArray[np.float64], ND
     n = len(curve)
     if n < 2:
         return kt.copy(), kv.copy()
-    interp = np.array([INTERPOLATIONS.index(k.interpolation) for k in curve.keys[:-1]])
-    d = np.diff(kt)
-    # samples per interval: constant 2 (a step), linear 1 (its start), Bezier ~per_frame per frame
-    count = np.where(interp == 2, np.maximum(1, np.ceil(d * per_frame)).astype(np.int64), 1 + (interp == 0))
-    seg = np.repeat(np.arange(n - 1), count)
-    first = np.concatenate([[0], np.cumsum(count)[:-1]])
-    u = (np.arange(seg.size) - first[seg]) / count[seg]
-    t0, t1, v0, v1, dd = kt[seg], kt[seg + 1], kv[seg], kv[seg + 1], d[seg]
-    w_out = np.array([k.out_weight for k in curve.keys])[seg]
-    w_in = np.array([k.in_weight for k in curve.keys])[seg + 1]
-    s_out = np.array([k.out_slope for k in curve.keys])[seg]
-    s_in = np.array([k.in_slope for k in curve.keys])[seg + 1]
-    a, b = np.minimum(w_out, 1.0) * dd, np.minimum(w_in, 1.0) * dd
-    x = bezier_point(np.stack([t0, t0 + a, t1 - b, t1]), u)
-    y = bezier_point(np.stack([v0, v0 + s_out * a, v1 - s_in * b, v1]), u)
-    it = interp[seg]
-    x = np.where(it == 2, x, np.where(u > 0, np.nextafter(t1, t0), t0))
-    y = np.where(it == 2, y, v0)
-    x, y = np.concatenate([x, kt[-1:]]), np.concatenate([y, kv[-1:]])
-    # a fold of x(u): keep the first crossing of every time (strictly increasing x)
-    keep = np.concatenate([[True], x[1:] > np.maximum.accumulate(x)[:-1]])
-    return x[keep], y[keep]
+    keys = curve.keys
+    interp = np.array([INTERPOLATIONS.index(k.interpolation) for k in keys[:-1]], dtype=np.int64)
+    seg, u = table_parameters(kt, interp, float(per_frame))
+    mu = 1.0 - u
+    # the cubes by numpy's power, as bezier_point takes them (see stylize._curve_table_kernel)
+    return table_points(
+        kt,
+        kv,
+        interp,
+        np.fromiter((k.out_weight for k in keys), float, n),
+        np.fromiter((k.in_weight for k in keys), float, n),
+        np.fromiter((k.out_slope for k in keys), float, n),
+        np.fromiter((k.in_slope for k in keys), float, n),
+        seg,
+        u,
+        mu**3,
+        u**3,
+    )
 
 
 _STEP_RMS: dict[tuple[int, float, float], tuple[Curve, float]] = {}

@@ -127,3 +127,35 @@ def test_pairwise_sums_are_numpys_sums():
     got = pairwise_sums(flat, first, m)
     want = np.array([flat[a : a + k].sum() for a, k in zip(first, m, strict=True)])
     np.testing.assert_array_equal(got, want)
+
+
+def test_queries_are_every_new_span_of_every_segment_read_from_its_table():
+    from stylize.examples import keyed_take
+    from stylize.matchers import TABLE_STEP, make_queries
+    from stylize.model import Database
+    from stylize.segmentation import curve_table, segment_dictionary
+
+    db = Database([keyed_take("anger", 3, 20), keyed_take("happiness", 2, 12)])
+    segs = segment_dictionary(db, "jawOpen", motion_fps=60.0)
+    for n_frames, scales in ((400, (0.8, 1.0, 1.25)), (90, (1.0, 1.0001, 0.8)), (7, (1.0,)), (2, (1.0,))):
+        got = make_queries(segs, 60.0, n_frames, scales, {})
+        want = []
+        for sg in segs:
+            seen = set()
+            for s in scales:
+                span = sg.span_frames(60.0, s)
+                if span in seen or span + 1 > n_frames or span < 2:
+                    continue
+                seen.add(span)
+                x, y = curve_table(sg.parent, 60.0 / sg.fps / TABLE_STEP)
+                want.append(
+                    (
+                        sg,
+                        span,
+                        np.interp(sg.sample_times(span) + sg.origin, x, y),
+                        span / (sg.duration / sg.fps * 60.0),
+                    )
+                )
+        assert [(q.segment, q.span, q.scale) for q in got] == [w[:2] + w[3:] for w in want]
+        for q, w in zip(got, want, strict=True):
+            np.testing.assert_array_equal(q.q, w[2])

@@ -8,7 +8,7 @@ import pytest
 from stylize.errors import ToonfaceError
 from stylize.examples import keyed_take
 from stylize.model import Curve, Database, Key
-from stylize.segmentation import curve_table, sample_curve, segment_curve, segment_dictionary
+from stylize.segmentation import ExampleSegment, curve_table, sample_curve, segment_curve, segment_dictionary
 
 
 @pytest.fixture(scope="module")
@@ -114,3 +114,85 @@ def test_fast_sampling_agrees_with_the_model_evaluation(example):
         x, y = curve_table(c, 32)
         assert np.all(np.diff(x) > 0)
         assert np.abs(np.interp(t, x, y) - ref).max() < 1e-3 * max(np.ptp(c.values), 1e-3)
+
+
+def _numpy_curve_table(curve, per_frame):
+    """curve_table's numpy form before its compiled loops (the model's bezier_point on arrays)."""
+    from stylize.model import INTERPOLATIONS, bezier_point
+
+    kt, kv = curve.times, curve.values
+    n = len(curve)
+    interp = np.array([INTERPOLATIONS.index(k.interpolation) for k in curve.keys[:-1]])
+    d = np.diff(kt)
+    count = np.where(interp == 2, np.maximum(1, np.ceil(d * per_frame)).astype(np.int64), 1 + (interp == 0))
+    seg = np.repeat(np.arange(n - 1), count)
+    first = np.concatenate([[0], np.cumsum(count)[:-1]])
+    u = (np.arange(seg.size) - first[seg]) / count[seg]
+    t0, t1, v0, v1, dd = kt[seg], kt[seg + 1], kv[seg], kv[seg + 1], d[seg]
+    a = np.minimum(np.array([k.out_weight for k in curve.keys])[seg], 1.0) * dd
+    b = np.minimum(np.array([k.in_weight for k in curve.keys])[seg + 1], 1.0) * dd
+    s_out = np.array([k.out_slope for k in curve.keys])[seg]
+    s_in = np.array([k.in_slope for k in curve.keys])[seg + 1]
+    x = bezier_point(np.stack([t0, t0 + a, t1 - b, t1]), u)
+    y = bezier_point(np.stack([v0, v0 + s_out * a, v1 - s_in * b, v1]), u)
+    it = interp[seg]
+    x = np.where(it == 2, x, np.where(u > 0, np.nextafter(t1, t0), t0))
+    y = np.where(it == 2, y, v0)
+    x, y = np.concatenate([x, kt[-1:]]), np.concatenate([y, kv[-1:]])
+    keep = np.concatenate([[True], x[1:] > np.maximum.accumulate(x)[:-1]])
+    return x[keep], y[keep]
+
+
+def _random_curve(rng, n):
+    """Keys of every interpolation, weights past 1 (folds of x(u)), flat runs, slopes up to 1e3."""
+    t = np.cumsum(rng.uniform(0.05, 20.0, n))
+    v = rng.normal(size=n) * 10 ** rng.uniform(-3, 2)
+    if n > 3:
+        v[1:3] = v[1]  # a hold
+    interp = rng.choice(["bezier", "bezier", "bezier", "linear", "constant"], n)
+    return Curve(
+        "r",
+        [
+            Key(
+                float(t[i]),
+                float(v[i]),
+                str(interp[i]),
+                float(rng.normal() * 10 ** rng.uniform(-2, 3)),
+                float(rng.normal() * 10 ** rng.uniform(-2, 3)),
+                float(rng.choice([0.0, 1 / 3, rng.uniform(0, 2.5)])),
+                float(rng.choice([0.0, 1 / 3, rng.uniform(0, 2.5)])),
+            )
+            for i in range(n)
+        ],
+    )
+
+
+def test_curve_table_equals_its_numpy_form_to_the_bit(example):
+    rng = np.random.default_rng(17)
+    curves = [example[n] for n in example.channels] + [
+        _random_curve(rng, int(rng.integers(2, 60))) for _ in range(80)
+    ]
+    for c in curves:
+        for per_frame in (16.0, 8.0, 2.5, 0.01):
+            got, want = curve_table(c, per_frame), _numpy_curve_table(c, per_frame)
+            np.testing.assert_array_equal(got[0], want[0])
+            np.testing.assert_array_equal(got[1], want[1])
+
+
+def test_span_table_is_span_frames_of_every_segment_and_scale(example):
+    from stylize.segmentation import span_table
+
+    segs = segment_dictionary(Database([example]), "jawOpen", motion_fps=60.0)
+    # halves exactly: 0.5 frames at 60 fps rounds to even in both
+    segs.append(ExampleSegment("x", "half", 0, 1, 24.0, Curve("x", [Key(0.0, 0.0), Key(2.5, 1.0)])))
+    for fps, scales in ((60.0, (0.8, 1.0, 1.25)), (59.94, (1.0,)), (24.0, (0.25, 0.5, 3.7, 4.0))):
+        got = span_table(segs, fps, scales)
+        want = [[sg.span_frames(fps, s) for s in scales] for sg in segs]
+        assert got.tolist() == want
+
+
+def test_segment_origin_and_duration_are_its_key_times(example):
+    c = example["jawOpen"]
+    for sg in segment_curve(c, k=3, fps=30):
+        assert sg.origin == c.keys[sg.first].time
+        assert sg.duration == c.keys[sg.last].time - c.keys[sg.first].time

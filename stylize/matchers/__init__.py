@@ -24,7 +24,7 @@ from scipy.signal import savgol_filter
 
 from stylize.errors import ToonfaceError
 from stylize.model import Curve
-from stylize.segmentation import ExampleSegment, curve_table
+from stylize.segmentation import ExampleSegment, curve_table, span_table
 
 __all__ = ["MATCHERS", "Match", "MotionCurve", "Profile", "Query", "make_queries", "motion_curve"]
 
@@ -128,60 +128,70 @@ def make_queries(
     n_frames: int,
     scales: Sequence[float] = (1.0,),
     tables: dict | None = None,
+    spans: NDArray[np.int64] | None = None,
 ) -> list[Query]:
     """Every segment at every uniform scale that fits in ``n_frames`` samples.
 
     The samples are read from a table of points on the example curve about
     ``TABLE_STEP`` motion frames apart (:func:`curve_table`, linear
     interpolation; below 1e-4 of a blink's range), which is what makes a
-    large database cheap to query.  ``tables`` (a dict) caches them across calls.
+    large database cheap to query.  ``tables`` (a dict) caches them across calls;
+    ``spans`` (optional) are the segments' :func:`~stylize.segmentation.span_table`
+    at ``scales``, which a caller querying one dictionary round by round makes once.
 
     Keogh's uniform scaling (the paper's ScalingFactor): a segment of
     ``q_length`` is compared at lengths ``ScalingFactor * q_length``.  We
     stretch the whole segment uniformly rather than only its middle part
     q_m, so that the artist's tangents stay unbroken inside the segment.
+    Queries come segment by segment, each segment's in the order of ``scales``,
+    a span that an earlier scale of the segment gave already left out.
     """
-    plan: list[tuple[ExampleSegment, int]] = []
-    for seg in segments:
-        seen: set[int] = set()
-        for s in scales:
-            span = seg.span_frames(motion_fps, s)
-            if span in seen or span + 1 > n_frames or span < 2:
-                continue
-            seen.add(span)
-            plan.append((seg, span))
+    if not len(segments):
+        return []
+    if spans is None:
+        spans = span_table(segments, motion_fps, scales)
+    ok = (spans + 1 <= n_frames) & (spans >= 2)
+    for j in range(1, spans.shape[1]):  # a span already made for this segment is not made again
+        for i in range(j):
+            ok[:, j] &= ~(ok[:, i] & (spans[:, i] == spans[:, j]))
+    rows, cols = np.nonzero(ok)  # segment by segment, scales in order
+    if not rows.size:
+        return []
+    plan_spans = spans[rows, cols]
+    dur = np.fromiter((sg.duration for sg in segments), float, len(segments))[rows]
+    origin = np.fromiter((sg.origin for sg in segments), float, len(segments))[rows]
+    fps = np.fromiter((sg.fps for sg in segments), float, len(segments))[rows]
+    sizes = plan_spans + 1
+    ends = np.cumsum(sizes)
+    which = np.repeat(np.arange(rows.size), sizes)
+    # every query's sample times at once: i * duration / span + origin (sample_times)
+    times = (np.arange(int(ends[-1])) - np.repeat(ends - sizes, sizes)) * (dur / plan_spans)[which] + origin[
+        which
+    ]
+    flat = np.empty(times.size)
     # Evaluate each parent example curve once, on a table TABLE_STEP of a motion
     # frame fine, and read every query's samples from it by linear interpolation.
-    by_parent: dict[int, list[int]] = {}
-    for i, (seg, _) in enumerate(plan):
-        by_parent.setdefault(id(seg.parent), []).append(i)
-    values: list[NDArray[np.float64] | None] = [None] * len(plan)
-    for idx in by_parent.values():
-        parent = plan[idx[0]][0].parent
-        key = (id(parent), motion_fps)
+    parent_of = [id(sg.parent) for sg in segments]
+    planned = rows.tolist()
+    for pid in dict.fromkeys(parent_of[r] for r in planned):
+        seg = segments[parent_of.index(pid)]
+        key = (pid, motion_fps)
         if tables is None or key not in tables:
-            made = (parent, *curve_table(parent, motion_fps / plan[idx[0]][0].fps / TABLE_STEP))
+            made = (seg.parent, *curve_table(seg.parent, motion_fps / seg.fps / TABLE_STEP))
             if tables is not None:
                 tables[key] = made
         else:
             made = tables[key]
         _, grid, table = made
-        # every query's sample times at once: i * duration / span + origin (sample_times)
-        spans = np.array([plan[i][1] for i in idx])
-        step = np.array([plan[i][0].duration for i in idx]) / spans
-        origin = np.array([plan[i][0].origin for i in idx])
-        sizes = spans + 1
-        ends = np.cumsum(sizes)
-        which = np.repeat(np.arange(len(idx)), sizes)
-        local = np.arange(int(ends[-1])) - np.repeat(ends - sizes, sizes)
-        flat = np.interp(local * step[which] + origin[which], grid, table)
-        for i, a, b in zip(idx, ends - sizes, ends, strict=True):
-            values[i] = flat[a:b]
-    out: list[Query] = []
-    for (seg, span), v in zip(plan, values, strict=True):
-        own = seg.duration / seg.fps * motion_fps
-        out.append(Query(seg, span, v, span / own))
-    return out
+        mine = np.array([parent_of[r] == pid for r in planned])[which]
+        flat[mine] = np.interp(times[mine], grid, table)
+    # Keogh's ScalingFactor: matched length / the segment's own length in motion frames
+    scale = plan_spans / ((dur / fps) * motion_fps)
+    starts = (ends - sizes).tolist()
+    return [
+        Query(segments[r], sp, flat[a : a + sp + 1], sc)
+        for r, sp, a, sc in zip(planned, plan_spans.tolist(), starts, scale.tolist(), strict=True)
+    ]
 
 
 @dataclass(eq=False)
