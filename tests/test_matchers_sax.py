@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from stylize.errors import ToonfaceError
-from stylize.matchers import sax
+from stylize.matchers import _sax_kernel, sax
 from tests.naive import sax as naive
 from tests.test_matchers_distance import _motion, _query
 
@@ -104,3 +104,79 @@ def test_mindists_of_all_lengths_in_one_pass_equal_one_length_at_a_time():
             assert np.array_equal(got[m], want)
             ref = np.array([[sax.mindist(q, ww[j : j + 1], m, a)[0] for j in range(len(ww))] for q in qw])
             np.testing.assert_allclose(got[m], ref / np.sqrt(m), rtol=1e-12)
+
+
+def test_pairwise_sum_is_numpys_to_the_bit():
+    rng = np.random.default_rng(17)
+    lengths = [*range(0, 300), 383, 511, 512, 1000, 1029, 4096, _sax_kernel.PAIRWISE_MAX]
+    for n in lengths:
+        lo = int(rng.integers(0, 5))
+        a = rng.normal(size=lo + n + 3) * 10.0 ** rng.uniform(-6, 6)
+        assert _sax_kernel.pairwise_sum(a, lo, n) == np.add.reduce(a[lo : lo + n]), n
+        x = a[lo : lo + n - n % 3].reshape(3, -1) if n >= 3 else a[None, lo : lo + n]
+        rows = [_sax_kernel.pairwise_sum(np.ascontiguousarray(r), 0, r.size) for r in x]
+        assert np.array_equal(rows, np.add.reduce(x, axis=1))  # numpy's row sums: pairwise per row
+
+
+def _curve_with_holds(rng, n):
+    p = np.cumsum(rng.normal(size=n)) * 10.0 ** rng.uniform(-3, 2)
+    for _ in range(int(rng.integers(0, 3))):  # holds: flat windows (some only nearly flat)
+        a = int(rng.integers(0, n - 2))
+        b = min(n, a + int(rng.integers(3, 60)))
+        p[a:b] = p[a] + rng.normal(0, 1e-7, b - a) * rng.integers(0, 2)
+    return p
+
+
+def _queries_for(rng, p, count):
+    qs = []
+    for _ in range(count):
+        kind = int(rng.integers(0, 5))
+        m = int(rng.integers(2, min(300, p.size) + 1))
+        if kind == 0:  # a flat query
+            q = np.full(m, rng.normal())
+        elif kind == 1:  # a copy of a window: distance 0 there, and MINDIST ties
+            r = int(rng.integers(0, p.size - m + 1))
+            q = p[r : r + m] * rng.choice([1.0, 2.0]) + rng.normal()
+        elif kind == 2 and qs:  # the same samples again: tied profiles
+            q = qs[int(rng.integers(0, len(qs)))].copy()
+        else:
+            q = np.cumsum(rng.normal(size=m))
+        qs.append(q)
+    qs.append(p.copy())  # as long as the motion curve: a single window (numpy's BLAS product)
+    return qs
+
+
+@pytest.mark.parametrize("dense", [0.0, 0.25, 1.1])
+def test_compiled_profiles_equal_the_numpy_form_to_the_bit(dense, monkeypatch):
+    monkeypatch.setattr(sax, "DENSE", dense)
+    rng = np.random.default_rng(23 + int(10 * dense))
+    for trial in range(30):
+        p = _curve_with_holds(rng, int(rng.integers(20, 400)))
+        motion = _motion(p)
+        queries = [_query(q) for q in _queries_for(rng, p, int(rng.integers(1, 12)))]
+        a = int(rng.integers(3, 11))
+        w = int(rng.integers(1, 11))
+        queries = [qq for qq in queries if qq.m >= w]
+        thr = [0.05, 0.3, 0.45, 1.0, math.inf][trial % 5]
+        got = sax.profiles(motion, queries, alphabet=a, paa=w, threshold=thr)
+        want = sax.profiles_numpy(motion, queries, alphabet=a, paa=w, threshold=thr)
+        assert len(got) == len(want) == len(queries)
+        for g, r, qq in zip(got, want, queries, strict=True):
+            assert g.query is qq and r.query is qq
+            np.testing.assert_array_equal(g.starts, r.starts)
+            np.testing.assert_array_equal(g.ends, r.ends)
+            np.testing.assert_array_equal(g.dist, r.dist)
+            np.testing.assert_array_equal(g.tiebreak, r.tiebreak)
+
+
+def test_compiled_profiles_equal_the_numpy_form_on_a_strided_motion_curve():
+    rng = np.random.default_rng(29)
+    p = _curve_with_holds(rng, 500)[::2]  # not contiguous
+    motion = _motion(p)
+    assert not motion.p.flags.c_contiguous
+    queries = [_query(q) for q in _queries_for(rng, p, 6)]
+    got = sax.profiles(motion, queries, alphabet=6, paa=5, threshold=0.6)
+    want = sax.profiles_numpy(motion, queries, alphabet=6, paa=5, threshold=0.6)
+    for g, r in zip(got, want, strict=True):
+        np.testing.assert_array_equal(g.dist, r.dist)
+        np.testing.assert_array_equal(g.tiebreak, r.tiebreak)

@@ -37,6 +37,7 @@ from scipy.stats import norm
 
 from stylize.errors import ToonfaceError
 from stylize.matchers import MotionCurve, Profile, Query
+from stylize.matchers._sax_kernel import PAIRWISE_MAX, sax_profiles
 
 FLAT = 0.01
 DENSE = 0.25  # above this fraction of windows passing MINDIST, exact distances by one matrix product
@@ -225,7 +226,7 @@ def _mindists(
     return out
 
 
-def profiles(
+def profiles_numpy(
     motion: MotionCurve,
     queries: Sequence[Query],
     *,
@@ -235,10 +236,12 @@ def profiles(
     cache: dict | None = None,
     **_: object,
 ) -> list[Profile]:
-    """SAX profiles of every query (module docstring).
+    """:func:`profiles` in numpy: the form the compiled kernel reproduces to the bit.
 
     Queries of equal length are handled together; ``cache`` (a dict, per
-    motion curve) keeps the windows' SAX words between calls.
+    motion curve) keeps the windows' SAX words between calls.  :func:`profiles`
+    hands it the lengths the kernel does not take (a single window, whose
+    matrix product numpy does by BLAS).
 
     Returns
     -------
@@ -303,4 +306,72 @@ def profiles(
         for row, i in enumerate(idx):
             qq = queries[i]
             out[i] = Profile(qq, starts, starts + qq.span, dist[row], md[row])
+    return [pr for pr in out if pr is not None]
+
+
+def profiles(
+    motion: MotionCurve,
+    queries: Sequence[Query],
+    *,
+    alphabet: int = 5,
+    paa: int = 4,
+    threshold: float = 0.45,
+    **_: object,
+) -> list[Profile]:
+    """SAX profiles of every query (module docstring).
+
+    One compiled pass (:func:`stylize.matchers._sax_kernel.sax_profiles`) for
+    every query shorter than the motion curve: the same arithmetic as
+    :func:`profiles_numpy`, so the same profiles to the bit.  A query as long
+    as the motion curve (a single window) goes to :func:`profiles_numpy`.
+    The windows' words are computed afresh in each call (cheaper than a
+    cache: most lengths of a call are new to the motion curve); a ``cache``
+    keyword is accepted and ignored.
+
+    Returns
+    -------
+    list of Profile
+        ``dist`` = exact z-normalised Euclidean distance / sqrt(n) where
+        both it and ``MINDIST / sqrt(n)`` are within ``threshold`` (else
+        inf), ``tiebreak`` = ``MINDIST / sqrt(n)``.
+    """
+    breakpoints(alphabet)  # validates
+    p = np.ascontiguousarray(motion.p, dtype=np.float64)
+    flat = FLAT * motion.range
+    by_m: dict[int, list[int]] = {}
+    numpy_rows: list[int] = []
+    for i, qq in enumerate(queries):
+        if paa > qq.m:
+            raise ToonfaceError(f"SAX: w={paa} PAA segments is more than the {qq.m} samples of a segment")
+        if qq.m < p.size and qq.m <= PAIRWISE_MAX:
+            by_m.setdefault(qq.m, []).append(i)
+        else:
+            numpy_rows.append(i)
+    out: list[Profile | None] = [None] * len(queries)
+    if numpy_rows:
+        done = profiles_numpy(
+            motion, [queries[i] for i in numpy_rows], alphabet=alphabet, paa=paa, threshold=threshold
+        )
+        for i, pr in zip(numpy_rows, done, strict=True):
+            out[i] = pr
+    if by_m:
+        order = [i for idx in by_m.values() for i in idx]
+        ms = np.fromiter(by_m, dtype=np.int64, count=len(by_m))
+        sizes = np.repeat(ms, [len(idx) for idx in by_m.values()])
+        first = np.zeros(len(order), dtype=np.int64)
+        np.cumsum(sizes[:-1], out=first[1:])
+        group_start = np.zeros(len(by_m) + 1, dtype=np.int64)
+        np.cumsum([len(idx) for idx in by_m.values()], out=group_start[1:])
+        qflat = np.concatenate([queries[i].q for i in order]).astype(np.float64, copy=False)
+        table = sax_table(alphabet)
+        bp = breakpoints(alphabet)
+        dist, tie = sax_profiles(
+            p, qflat, first, group_start, ms, paa, bp, table * table, flat, float(threshold), float(DENSE)
+        )
+        starts = np.arange(p.size)
+        for row, i in enumerate(order):
+            qq = queries[i]
+            nwin = p.size - qq.m + 1
+            s = starts[:nwin]
+            out[i] = Profile(qq, s, s + qq.span, dist[row, :nwin], tie[row, :nwin])
     return [pr for pr in out if pr is not None]
