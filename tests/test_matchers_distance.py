@@ -159,3 +159,30 @@ def test_queries_are_every_new_span_of_every_segment_read_from_its_table():
         assert [(q.segment, q.span, q.scale) for q in got] == [w[:2] + w[3:] for w in want]
         for q, w in zip(got, want, strict=True):
             np.testing.assert_array_equal(q.q, w[2])
+
+
+def test_read_table_is_np_interp():
+    from stylize.matchers._query_kernel import read_table
+
+    rng = np.random.default_rng(29)
+    for _ in range(200):
+        g = int(rng.integers(1, 300))
+        grid = np.cumsum(rng.choice([1e-13, 0.125, rng.uniform(0, 3)], g)) + rng.normal()
+        grid = np.unique(grid)
+        table = rng.normal(size=grid.size) * 10 ** rng.uniform(-3, 3)
+        if grid.size > 4:
+            table[1:4] = table[1]  # flat
+        sizes = rng.integers(0, 40, int(rng.integers(1, 8)))
+        runs = []
+        for k in sizes:
+            t = np.sort(rng.uniform(grid[0] - 1, grid[-1] + 1, k))
+            if k > 2:
+                t[k // 2] = grid[int(rng.integers(0, grid.size))]  # on a grid point
+                t[-1] = grid[-1]  # on the last one
+                t.sort()
+            runs.append(t)
+        times = np.concatenate(runs) if runs else np.empty(0)
+        first = np.cumsum(sizes) - sizes
+        out = np.full(times.size, np.nan)
+        read_table(out, times, first, sizes.astype(np.int64), grid, table)
+        np.testing.assert_array_equal(out, np.interp(times, grid, table))

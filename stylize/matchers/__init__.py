@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from scipy.signal import savgol_filter
 
 from stylize.errors import ToonfaceError
+from stylize.matchers._query_kernel import read_table
 from stylize.model import Curve
 from stylize.segmentation import ExampleSegment, curve_table, span_table
 
@@ -183,8 +184,8 @@ def make_queries(
         else:
             made = tables[key]
         _, grid, table = made
-        mine = np.array([parent_of[r] == pid for r in planned])[which]
-        flat[mine] = np.interp(times[mine], grid, table)
+        mine = np.flatnonzero([parent_of[r] == pid for r in planned])
+        read_table(flat, times, (ends - sizes)[mine], sizes[mine], grid, table)
     # Keogh's ScalingFactor: matched length / the segment's own length in motion frames
     scale = plan_spans / ((dur / fps) * motion_fps)
     starts = (ends - sizes).tolist()
