@@ -73,10 +73,13 @@ def pairwise_sum(a: NDArray[np.float64], lo: int, n: int) -> float:
 
 @numba.njit(cache=True)
 def _symbol(v: float, bp: NDArray[np.float64]) -> int:
-    """``np.searchsorted(bp, v, side="right")`` (NaN after every breakpoint, as numpy sorts it)."""
+    """``np.searchsorted(bp, v, side="right")``: how many breakpoints are not above ``v``.
+
+    (A NaN counts as above every breakpoint, where numpy sorts it.)
+    """
     k = 0
-    while k < bp.size and not v < bp[k]:
-        k += 1
+    for b in range(bp.size):
+        k += 0 if v < bp[b] else 1
     return k
 
 
@@ -92,30 +95,34 @@ def _window_words(
     words: NDArray[np.int64],
     mean: NDArray[np.float64],
     sd: NDArray[np.float64],
+    cum: NDArray[np.float64],
 ) -> None:
     """SAX words, means and deviations of every length-``m`` window (``sax.window_words_many``).
 
-    ``c``, ``c2`` are the running sums of ``p`` and ``p * p`` from zero (length ``n + 1``).
+    ``c``, ``c2`` are the running sums of ``p`` and ``p * p`` from zero (length ``n + 1``);
+    window ``r``'s word goes to ``words[:, r]``; ``cum`` (``(w + 1) x n``) is scratch.
+    Each step is one loop over the windows (SIMD across windows).
     """
     n = p.size
+    nwin = n - m + 1
     step = m / w
     scale = w / m
-    cum = np.empty(w + 1)
-    for r in range(n - m + 1):
+    for r in range(nwin):
         mu = (c[r + m] - c[r]) / m
         var = (c2[r + m] - c2[r]) / m - mu * mu
-        s = math.sqrt(var if var >= 0.0 else 0.0)  # np.maximum(var, 0.0)
         mean[r] = mu
-        sd[r] = s
-        for k in range(w + 1):
-            pos = r + k * step
+        sd[r] = math.sqrt(var if var >= 0.0 else 0.0)  # np.maximum(var, 0.0)
+    for k in range(w + 1):
+        at = k * step
+        for r in range(nwin):
+            pos = r + at
             j = min(math.floor(pos), n - 1)
-            cum[k] = c[j] + (pos - j) * p[j]
-        for k in range(w):
-            if s < flat:
-                words[r, k] = _symbol(0.0, bp)
-            else:
-                words[r, k] = _symbol(((cum[k + 1] - cum[k]) * scale - mu) / s, bp)
+            cum[k, r] = c[j] + (pos - j) * p[j]
+    for k in range(w):
+        for r in range(nwin):
+            s = sd[r]
+            v = 0.0 if s < flat else ((cum[k + 1, r] - cum[k, r]) * scale - mean[r]) / s
+            words[k, r] = _symbol(v, bp)
 
 
 @numba.njit(cache=True)
@@ -192,7 +199,8 @@ def sax_profiles(
     tie = np.empty((nq, n))
     zq = np.empty(qflat.size)
     qwords = np.empty((nq, w), dtype=np.int64)
-    words = np.empty((n, w), dtype=np.int64)
+    words = np.empty((w, n), dtype=np.int64)
+    cum = np.empty((w + 1, n))
     mean = np.empty(n)
     sd = np.empty(n)
     cells = np.empty(max(w, n))
@@ -201,7 +209,7 @@ def sax_profiles(
         m = group_m[g]
         lo, hi = group_start[g], group_start[g + 1]
         nwin = n - m + 1
-        _window_words(p, c, c2, m, w, bp, flat, words, mean, sd)
+        _window_words(p, c, c2, m, w, bp, flat, words, mean, sd, cum)
         for i in range(lo, hi):
             f = first[i]
             _query_word(qflat[f : f + m], m, w, bp, flat, zq[f : f + m], qwords[i])
@@ -209,13 +217,22 @@ def sax_profiles(
         root_mw, root_m = math.sqrt(m / w), math.sqrt(m)
         n_pass = 0
         for i in range(lo, hi):
-            for r in range(nwin):
+            if w < 8:  # numpy adds fewer than 8 cells one by one: cell k for all windows in turn
+                for r in range(nwin):
+                    acc[r] = 0.0
                 for k in range(w):
-                    cells[k] = sq_table[qwords[i, k], words[r, k]]
-                md = root_mw * math.sqrt(pairwise_sum(cells, 0, w)) / root_m
+                    row = sq_table[qwords[i, k]]
+                    for r in range(nwin):
+                        acc[r] += row[words[k, r]]
+            else:
+                for r in range(nwin):
+                    for k in range(w):
+                        cells[k] = sq_table[qwords[i, k], words[k, r]]
+                    acc[r] = pairwise_sum(cells, 0, w)
+            for r in range(nwin):
+                md = root_mw * math.sqrt(acc[r]) / root_m
                 tie[i, r] = md
-                if md <= threshold:
-                    n_pass += 1
+                n_pass += 1 if md <= threshold else 0
         if n_pass and n_pass < dense * ((hi - lo) * nwin):
             # few windows pass: the exact z-normalised distance of those only
             for i in range(lo, hi):

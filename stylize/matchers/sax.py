@@ -52,6 +52,13 @@ def breakpoints(alphabet: int) -> NDArray[np.float64]:
 
 
 @lru_cache(maxsize=16)
+def _sq_table(alphabet: int) -> NDArray[np.float64]:
+    """The SAX table squared, cell by cell (what MINDIST sums)."""
+    t = sax_table(alphabet)
+    return t * t
+
+
+@lru_cache(maxsize=16)
 def sax_table(alphabet: int) -> NDArray[np.float64]:
     """The SAX symbol distance lookup table (a x a)."""
     b = breakpoints(alphabet)
@@ -335,16 +342,18 @@ def profiles(
         both it and ``MINDIST / sqrt(n)`` are within ``threshold`` (else
         inf), ``tiebreak`` = ``MINDIST / sqrt(n)``.
     """
-    breakpoints(alphabet)  # validates
+    bp = breakpoints(alphabet)  # validates
     p = np.ascontiguousarray(motion.p, dtype=np.float64)
+    n = p.size
     flat = FLAT * motion.range
     by_m: dict[int, list[int]] = {}
     numpy_rows: list[int] = []
     for i, qq in enumerate(queries):
-        if paa > qq.m:
-            raise ToonfaceError(f"SAX: w={paa} PAA segments is more than the {qq.m} samples of a segment")
-        if qq.m < p.size and qq.m <= PAIRWISE_MAX:
-            by_m.setdefault(qq.m, []).append(i)
+        m = qq.q.size
+        if paa > m:
+            raise ToonfaceError(f"SAX: w={paa} PAA segments is more than the {m} samples of a segment")
+        if m < n and m <= PAIRWISE_MAX:
+            by_m.setdefault(m, []).append(i)
         else:
             numpy_rows.append(i)
     out: list[Profile | None] = [None] * len(queries)
@@ -356,22 +365,34 @@ def profiles(
             out[i] = pr
     if by_m:
         order = [i for idx in by_m.values() for i in idx]
+        counts = [len(idx) for idx in by_m.values()]
         ms = np.fromiter(by_m, dtype=np.int64, count=len(by_m))
-        sizes = np.repeat(ms, [len(idx) for idx in by_m.values()])
         first = np.zeros(len(order), dtype=np.int64)
-        np.cumsum(sizes[:-1], out=first[1:])
+        np.cumsum(np.repeat(ms, counts)[:-1], out=first[1:])
         group_start = np.zeros(len(by_m) + 1, dtype=np.int64)
-        np.cumsum([len(idx) for idx in by_m.values()], out=group_start[1:])
+        np.cumsum(counts, out=group_start[1:])
         qflat = np.concatenate([queries[i].q for i in order]).astype(np.float64, copy=False)
-        table = sax_table(alphabet)
-        bp = breakpoints(alphabet)
         dist, tie = sax_profiles(
-            p, qflat, first, group_start, ms, paa, bp, table * table, flat, float(threshold), float(DENSE)
+            p,
+            qflat,
+            first,
+            group_start,
+            ms,
+            paa,
+            bp,
+            _sq_table(alphabet),
+            flat,
+            float(threshold),
+            float(DENSE),
         )
-        starts = np.arange(p.size)
-        for row, i in enumerate(order):
-            qq = queries[i]
-            nwin = p.size - qq.m + 1
+        starts = np.arange(n)
+        ends = (
+            starts + np.fromiter((queries[i].span for i in order), dtype=np.int64, count=len(order))[:, None]
+        )
+        for m, idx, lo, hi in zip(by_m, by_m.values(), group_start[:-1], group_start[1:], strict=True):
+            nwin = n - m + 1
             s = starts[:nwin]
-            out[i] = Profile(qq, s, s + qq.span, dist[row, :nwin], tie[row, :nwin])
+            rows = zip(idx, ends[lo:hi, :nwin], dist[lo:hi, :nwin], tie[lo:hi, :nwin], strict=True)
+            for i, e, d, t in rows:
+                out[i] = Profile(queries[i], s, e, d, t)
     return [pr for pr in out if pr is not None]
