@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stylize._curve_table_kernel import table_parameters, table_points
+from stylize._segmentation_kernel import split_tree
 from stylize.errors import ToonfaceError
 from stylize.model import INTERPOLATIONS, Curve, Database, Key
 
@@ -196,27 +197,6 @@ def step_rms(curve: Curve, fps: float, motion_fps: float) -> float:
     return float(np.sqrt(np.mean(np.diff(v) ** 2)))
 
 
-def _split_index(
-    t: NDArray[np.float64], v: NDArray[np.float64], lo: int, hi: int, k: int, split: Split
-) -> int:
-    """Index of the key where segment ``[lo, hi]`` is split (see module docstring)."""
-    a, b = lo + k - 1, hi - k + 1  # both children keep at least k keys
-    if split == "middle":
-        return (lo + hi) // 2 if a <= (lo + hi) // 2 <= b else a
-    if b - a < 32:  # few candidates: plain floats, the same IEEE operations as the array form
-        tl, vl, rise, run = float(t[lo]), float(v[lo]), float(v[hi] - v[lo]), float(t[hi] - t[lo])
-        best, at = -1.0, a
-        for i in range(a, b + 1):
-            dev = abs(float(v[i]) - (vl + rise * (float(t[i]) - tl) / run))
-            if dev > best:  # first of equal deviations: deterministic
-                best, at = dev, i
-        return at
-    idx = np.arange(a, b + 1)
-    chord = v[lo] + (v[hi] - v[lo]) * (t[idx] - t[lo]) / (t[hi] - t[lo])
-    dev = np.abs(v[idx] - chord)
-    return int(idx[np.argmax(dev)])  # first of equal deviations: deterministic
-
-
 def segment_curve(
     curve: Curve,
     *,
@@ -263,17 +243,11 @@ def segment_curve(
             f"example curve {curve.name!r} of {source or 'the database'} has {n} keys, fewer than "
             f"k={k}: no segment can be made (lower -k, or drop the curve)"
         )
-    t, v = curve.times, curve.values
-    out: list[ExampleSegment] = []
-    stack = [(0, n - 1)]
-    while stack:
-        lo, hi = stack.pop()
-        out.append(ExampleSegment(curve.name, source, lo, hi, fps, curve, motion_fps))
-        if hi - lo + 1 >= 2 * k - 1:
-            s = _split_index(t, v, lo, hi, k, split)
-            stack.append((s, hi))
-            stack.append((lo, s))
-    return out
+    first, last = split_tree(curve.times, curve.values, k, split == "middle")
+    return [
+        ExampleSegment(curve.name, source, lo, hi, fps, curve, motion_fps)
+        for lo, hi in zip(first.tolist(), last.tolist(), strict=True)
+    ]
 
 
 def take_name(meta: dict, fallback: str) -> str:

@@ -196,3 +196,52 @@ def test_segment_origin_and_duration_are_its_key_times(example):
     for sg in segment_curve(c, k=3, fps=30):
         assert sg.origin == c.keys[sg.first].time
         assert sg.duration == c.keys[sg.last].time - c.keys[sg.first].time
+
+
+def _python_segments(t, v, k, split):
+    """segment_curve's cuts before its compiled loop: Python floats below 32 candidates, numpy above."""
+    out, stack = [], [(0, t.size - 1)]
+    while stack:
+        lo, hi = stack.pop()
+        out.append((lo, hi))
+        if hi - lo + 1 < 2 * k - 1:
+            continue
+        a, b = lo + k - 1, hi - k + 1
+        if split == "middle":
+            s = (lo + hi) // 2 if a <= (lo + hi) // 2 <= b else a
+        elif b - a < 32:
+            tl, vl, rise, run = float(t[lo]), float(v[lo]), float(v[hi] - v[lo]), float(t[hi] - t[lo])
+            best, s = -1.0, a
+            for i in range(a, b + 1):
+                dev = abs(float(v[i]) - (vl + rise * (float(t[i]) - tl) / run))
+                if dev > best:
+                    best, s = dev, i
+        else:
+            idx = np.arange(a, b + 1)
+            dev = np.abs(v[idx] - (v[lo] + (v[hi] - v[lo]) * (t[idx] - t[lo]) / (t[hi] - t[lo])))
+            s = int(idx[np.argmax(dev)])
+        stack.append((s, hi))
+        stack.append((lo, s))
+    return out
+
+
+def test_segment_curve_cuts_where_the_python_form_did():
+    rng = np.random.default_rng(31)
+    for trial in range(150):
+        n = int(rng.integers(2, 400))
+        t = np.cumsum(rng.uniform(0.1, 5.0, n))
+        kind = trial % 3
+        v = (
+            np.cumsum(rng.normal(size=n))
+            if kind == 0
+            else np.round(rng.normal(size=n), 1)  # many equal deviations
+            if kind == 1
+            else 0.5 * t  # on the chord: every deviation ~0
+        )
+        c = Curve("x", [Key(float(a), float(b)) for a, b in zip(t, v, strict=True)])
+        for k in (2, 3, 5):
+            if n < k:
+                continue
+            for split in ("salient", "middle"):
+                got = [(s.first, s.last) for s in segment_curve(c, k=k, split=split, fps=30.0)]
+                assert got == _python_segments(t, v, k, split), (trial, k, split)
