@@ -56,6 +56,7 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import NDArray
 
+from stylize._warping_kernel import breakdown_frames
 from stylize.errors import ToonfaceError
 from stylize.matchers import Match, MotionCurve
 from stylize.model import NONWEIGHTED, Curve, Key
@@ -211,25 +212,13 @@ def _mocap_key(motion: MotionCurve, i: int, breakdown: bool = False) -> Key:
 
 def bridge_gap(motion: MotionCurve, a: int, b: int, gap_tolerance: float | None = None) -> list[Key]:
     """Keys closing samples ``a``..``b`` that no segment matched (module docstring)."""
-    idx = [a, b]
+    mids: list[int] = []
     if gap_tolerance is not None and b - a > 3:
+        # breakdowns where the Hermite bridge strays from the smoothed mocap (compiled loop)
         tol = gap_tolerance * motion.range
-        x, y, sl = np.arange(motion.n, dtype=float), motion.smooth, motion.slope
-        stack = [(a, b)]
-        while stack:
-            lo, hi = stack.pop()
-            if hi - lo < 4:
-                continue
-            f = np.arange(lo + 1, hi)
-            h, _ = hermite((x[f] - lo) / (hi - lo), float(hi - lo), y[lo], sl[lo], y[hi], sl[hi])
-            dev = np.abs(h - y[f])
-            j = int(np.argmax(dev))
-            if dev[j] > tol:
-                mid = int(f[j])
-                idx.append(mid)
-                stack.extend([(lo, mid), (mid, hi)])
-    idx = sorted(set(idx))
-    return [_mocap_key(motion, i, breakdown=i not in (a, b)) for i in idx]
+        mids = breakdown_frames(motion.smooth, motion.slope, a, b, tol).tolist()
+    ends = [_mocap_key(motion, b)] if b != a else []
+    return [_mocap_key(motion, a)] + [_mocap_key(motion, i, breakdown=True) for i in mids] + ends
 
 
 def _merge(left: Key, right: Key) -> Key:

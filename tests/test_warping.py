@@ -79,3 +79,38 @@ def test_bridges_add_breakdowns_until_within_tolerance():
     assert dev.max() <= 0.05 * motion.range + 1e-9
     assert all(k.breakdown for k in keys[1:-1])
     assert len(bridge_gap(motion, 0, motion.n - 1, None)) == 2
+
+
+def _numpy_breakdowns(y, sl, a, b, tol):
+    """bridge_gap's refinement before its compiled loop: hermite on arrays, np.argmax."""
+    from stylize.warping import hermite
+
+    x, idx, stack = np.arange(y.size, dtype=float), [], [(a, b)]
+    while stack:
+        lo, hi = stack.pop()
+        if hi - lo < 4:
+            continue
+        f = np.arange(lo + 1, hi)
+        h, _ = hermite((x[f] - lo) / (hi - lo), float(hi - lo), y[lo], sl[lo], y[hi], sl[hi])
+        dev = np.abs(h - y[f])
+        j = int(np.argmax(dev))
+        if dev[j] > tol:
+            idx.append(int(f[j]))
+            stack.extend([(lo, int(f[j])), (int(f[j]), hi)])
+    return sorted(idx)
+
+
+def test_bridge_breakdowns_are_where_the_numpy_loop_put_them():
+    from stylize._warping_kernel import breakdown_frames
+
+    rng = np.random.default_rng(37)
+    for trial in range(300):
+        n = int(rng.integers(5, 400))
+        y = np.cumsum(rng.normal(size=n)) * 10 ** rng.uniform(-3, 1)
+        if trial % 4 == 0:
+            y[: n // 2] = y[0]  # flat: equal deviations
+        sl = np.gradient(y) if trial % 3 else np.zeros(n)
+        a = int(rng.integers(0, n - 4))
+        b = int(rng.integers(a + 4, n))
+        tol = float(rng.choice([0.0, 1e-3, 0.05, 1.0])) * max(np.ptp(y), 1e-6)
+        assert breakdown_frames(y, sl, a, b, tol).tolist() == _numpy_breakdowns(y, sl, a, b, tol), trial
