@@ -160,7 +160,7 @@ def _curve_steps(
             chunk = [segments[i] for i in fit.tolist()]
             queries = make_queries(chunk, fps, gap + 1, scales, tables, spans[fit])
             if queries:
-                if method == "hmm":
+                if method in ("hmm", "distance"):  # spans over covered edges are not computed
                     kw = dict(kw, free=cov.used == 0)
                 cov.offer((yield motion, queries, kw))
         matches = cov.result()

@@ -186,3 +186,24 @@ def test_read_table_is_np_interp():
         out = np.full(times.size, np.nan)
         read_table(out, times, first, sizes.astype(np.int64), grid, table)
         np.testing.assert_array_equal(out, np.interp(times, grid, table))
+
+
+def test_spans_over_covered_edges_are_inf_and_the_rest_unchanged():
+    rng = np.random.default_rng(41)
+    for trial in range(60):
+        n = int(rng.integers(10, 300))
+        p = np.cumsum(rng.normal(size=n))
+        qs = [q for q in _draw_queries(rng, p, int(rng.integers(1, 20))) if q.size <= n]
+        queries = [_query(q) for q in qs]
+        free = rng.random(n - 1) < rng.choice([0.0, 0.5, 0.9, 1.0])
+        if trial % 5 == 0:
+            free[:] = True
+        whole = distance.profiles(_motion(p), queries)
+        part = distance.profiles(_motion(p), queries, free=free)
+        cs = np.concatenate([[0], np.cumsum(~free)])
+        for w, pr in zip(whole, part, strict=True):
+            ok = cs[pr.ends] - cs[pr.starts] == 0
+            np.testing.assert_array_equal(pr.dist[ok], w.dist[ok])
+            assert np.all(np.isinf(pr.dist[~ok]))
+            np.testing.assert_array_equal(pr.starts, w.starts)
+            np.testing.assert_array_equal(pr.ends, w.ends)

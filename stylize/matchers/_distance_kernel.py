@@ -72,6 +72,22 @@ def pairwise_sums(
 
 
 @numba.njit(cache=True)
+def _window_dots(q: NDArray[np.float64], w: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``q . w[r:r+m]`` for every start r, each summed term by term from the first.
+
+    All starts at once, term j for every start in turn (SIMD across starts only, so each
+    start's terms are still added in order, as numpy's matmul loop adds them).
+    """
+    m = q.size
+    acc = np.zeros(w.size - m + 1)
+    for j in range(m):
+        qj = q[j]
+        for r in range(acc.size):
+            acc[r] += qj * w[r + j]
+    return acc
+
+
+@numba.njit(cache=True)
 def distance_matrix(
     p: NDArray[np.float64],
     flat: NDArray[np.float64],
@@ -83,14 +99,17 @@ def distance_matrix(
     dots: NDArray[np.float64],
     offset: int,
     scale: float,
+    run_lo: NDArray[np.int64],
+    run_hi: NDArray[np.int64],
 ) -> NDArray[np.float64]:
     """(queries x starts) distances ``sqrt(SSE(r) / m) / scale``, padded past each last start.
 
     Query ``i`` is ``flat[first[i]:first[i]+m[i]]`` with sum ``qsum[i]`` and squared norm
     ``qsq[i]``; its dot products with the windows of ``p`` are read from ``dots[i]`` where
     ``given[i]``, else summed here.  ``offset`` is an :data:`OFFSET_CODES` value (module
-    docstring of :mod:`stylize.matchers.distance`).  Entries past a query's last start are
-    left unset.
+    docstring of :mod:`stylize.matchers.distance`).  Only windows within one of the runs
+    ``run_lo[k]..run_hi[k]`` (samples, inclusive) are computed; the other starts up to the
+    last get ``inf``, entries past it are left unset.
     """
     n = p.size
     csum = np.empty(n + 1)
@@ -110,29 +129,24 @@ def distance_matrix(
         q0 = flat[f]
         asum = qs - mm * q0
         asq = qq - 2 * q0 * qs + mm * q0 * q0
-        last = n - mi + 1
-        if given[i]:
-            acc = dots[i, :last]
-        else:
-            # every start's dot product at once, term j for all starts in turn: each start's
-            # terms are still added one by one from the first (SIMD across starts only)
-            acc = np.zeros(last)
-            for j in range(mi):
-                qj = flat[f + j]
-                for r in range(last):
-                    acc[r] += qj * p[r + j]
-        for r in range(last):
-            dot = acc[r]
-            s1 = csum[r + mi] - csum[r]
-            s2 = csum2[r + mi] - csum2[r]
-            if offset == 0:
-                sse = qq + s2 - 2 * dot
-            elif offset == 1:
-                sse = (qq - qs * qm) + (s2 - s1 * s1 / mm) - 2 * (dot - qm * s1)
-            else:
-                pr = p[r]
-                sse = asq + s2 - 2 * pr * s1 + mm * pr * pr - 2 * (dot - q0 * s1 - pr * asum)
-            if sse < 0.0:  # np.maximum(sse, 0.0): keeps -0.0 and NaN as numpy does
-                sse = 0.0
-            out[i, r] = np.sqrt(sse / mm) / scale
+        out[i, : n - mi + 1] = np.inf
+        for k in range(run_lo.size):
+            r0, r1 = run_lo[k], run_hi[k] - mi + 2  # starts r0..r1-1 keep the window in the run
+            if r1 <= r0:
+                continue
+            acc = dots[i, r0:r1] if given[i] else _window_dots(flat[f : f + mi], p[r0 : r1 + mi - 1])
+            for r in range(r0, r1):
+                dot = acc[r - r0]
+                s1 = csum[r + mi] - csum[r]
+                s2 = csum2[r + mi] - csum2[r]
+                if offset == 0:
+                    sse = qq + s2 - 2 * dot
+                elif offset == 1:
+                    sse = (qq - qs * qm) + (s2 - s1 * s1 / mm) - 2 * (dot - qm * s1)
+                else:
+                    pr = p[r]
+                    sse = asq + s2 - 2 * pr * s1 + mm * pr * pr - 2 * (dot - q0 * s1 - pr * asum)
+                if sse < 0.0:  # np.maximum(sse, 0.0): keeps -0.0 and NaN as numpy does
+                    sse = 0.0
+                out[i, r] = np.sqrt(sse / mm) / scale
     return out

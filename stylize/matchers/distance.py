@@ -102,7 +102,12 @@ def numpy_dots(
 
 
 def profiles(
-    motion: MotionCurve, queries: Sequence[Query], *, offset: Offset = "mean", **_: object
+    motion: MotionCurve,
+    queries: Sequence[Query],
+    *,
+    offset: Offset = "mean",
+    free: NDArray[np.bool_] | None = None,
+    **_: object,
 ) -> list[Profile]:
     """Distance profiles of every query against the motion curve.
 
@@ -112,6 +117,11 @@ def profiles(
     queries : sequence of Query
     offset : {"mean", "start", "none"}
         How the translational offset is removed (module docstring).
+    free : bool array of ``motion.n - 1`` edges, optional
+        The edges (sample i to i+1) the greedy coverage has not covered yet.  A
+        span over a covered edge cannot be accepted any more (coverage only grows),
+        so it is not computed: its distance is ``inf``.  The other distances are
+        unchanged.
 
     Returns
     -------
@@ -121,6 +131,11 @@ def profiles(
     if offset not in OFFSETS:
         raise ToonfaceError(f"distance: unknown offset {offset!r} (use {', '.join(OFFSETS)})")
     p = np.ascontiguousarray(motion.p, dtype=float)
+    if free is None:
+        run_lo, run_hi = np.zeros(1, dtype=np.int64), np.full(1, p.size - 1, dtype=np.int64)
+    else:  # runs of free edges a..b-1, i.e. of samples a..b
+        d = np.diff(np.concatenate([[0], np.asarray(free, dtype=np.int64), [0]]))
+        run_lo, run_hi = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
     out = []
     every = np.arange(2 * p.size)  # starts and ends as views: starts + span = every[span:]
     for b in range(0, len(queries), _BATCH):
@@ -134,7 +149,9 @@ def profiles(
             qsum[i] = qs[i].sum()
         qsq = np.array([q @ q for q in qs])
         given, dots = numpy_dots(p, qs)
-        dist = distance_matrix(p, flat, first, m, qsum, qsq, given, dots, OFFSET_CODES[offset], motion.range)
+        dist = distance_matrix(
+            p, flat, first, m, qsum, qsq, given, dots, OFFSET_CODES[offset], motion.range, run_lo, run_hi
+        )
         for row, qq in enumerate(chunk):
             size = p.size - qq.m + 1
             out.append(Profile(qq, every[:size], every[qq.span : qq.span + size], dist[row, :size]))
