@@ -96,33 +96,46 @@ def _window_words(
     mean: NDArray[np.float64],
     sd: NDArray[np.float64],
     cum: NDArray[np.float64],
+    z: NDArray[np.float64],
 ) -> None:
     """SAX words, means and deviations of every length-``m`` window (``sax.window_words_many``).
 
     ``c``, ``c2`` are the running sums of ``p`` and ``p * p`` from zero (length ``n + 1``);
-    window ``r``'s word goes to ``words[:, r]``; ``cum`` (``(w + 1) x n``) is scratch.
-    Each step is one loop over the windows (SIMD across windows).
+    window ``r``'s word goes to ``words[:, r]``; ``cum`` (``(w + 1) x n``) and ``z`` (``n``)
+    are scratch.  Each step is one loop over the windows (SIMD across windows).
     """
     n = p.size
     nwin = n - m + 1
     step = m / w
     scale = w / m
     for r in range(nwin):
-        mu = (c[r + m] - c[r]) / m
+        mean[r] = (c[r + m] - c[r]) / m
+    for r in range(nwin):
+        mu = mean[r]
         var = (c2[r + m] - c2[r]) / m - mu * mu
-        mean[r] = mu
-        sd[r] = math.sqrt(var if var >= 0.0 else 0.0)  # np.maximum(var, 0.0)
+        sd[r] = var if var >= 0.0 else 0.0  # np.maximum(var, 0.0)
+    for r in range(nwin):
+        sd[r] = math.sqrt(sd[r])
     for k in range(w + 1):
         at = k * step
+        ck = cum[k]
         for r in range(nwin):
             pos = r + at
             j = min(math.floor(pos), n - 1)
-            cum[k, r] = c[j] + (pos - j) * p[j]
+            ck[r] = c[j] + (pos - j) * p[j]
     for k in range(w):
+        lo, hi = cum[k], cum[k + 1]
         for r in range(nwin):
             s = sd[r]
-            v = 0.0 if s < flat else ((cum[k + 1, r] - cum[k, r]) * scale - mean[r]) / s
-            words[k, r] = _symbol(v, bp)
+            z[r] = 0.0 if s < flat else ((hi[r] - lo[r]) * scale - mean[r]) / s
+        # the symbol: how many breakpoints are not above z (np.searchsorted, side="right")
+        wk = words[k]
+        for r in range(nwin):
+            wk[r] = 0
+        for b in range(bp.size):
+            beta = bp[b]
+            for r in range(nwin):
+                wk[r] += 0 if z[r] < beta else 1
 
 
 @numba.njit(cache=True)
@@ -162,6 +175,136 @@ def _query_word(
 
 
 @numba.njit(cache=True)
+def _mindists(
+    qword: NDArray[np.int64],
+    words: NDArray[np.int64],
+    nwin: int,
+    m: int,
+    sq_table: NDArray[np.float64],
+    threshold: float,
+    acc: NDArray[np.float64],
+    cells: NDArray[np.float64],
+    out: NDArray[np.float64],
+) -> int:
+    """``MINDIST / sqrt(m)`` of one query word against the first ``nwin`` window words into ``out``.
+
+    ``sqrt(m / w) * sqrt(sum_k dist(q_k, p_k)^2) / sqrt(m)`` (``sax._mindists``); returns how
+    many are within ``threshold``.  ``acc`` and ``cells`` are scratch.
+    """
+    w = qword.size
+    if w < 8:  # numpy adds fewer than 8 cells one by one: cell k of every window in turn
+        for r in range(nwin):
+            acc[r] = 0.0
+        for k in range(w):
+            row = sq_table[qword[k]]
+            wk = words[k]
+            for r in range(nwin):
+                acc[r] += row[wk[r]]
+    else:
+        for r in range(nwin):
+            for k in range(w):
+                cells[k] = sq_table[qword[k], words[k, r]]
+            acc[r] = pairwise_sum(cells, 0, w)
+    root_mw, root_m = math.sqrt(m / w), math.sqrt(m)
+    n_pass = 0
+    for r in range(nwin):
+        md = root_mw * math.sqrt(acc[r]) / root_m
+        out[r] = md
+        n_pass += 1 if md <= threshold else 0
+    return n_pass
+
+
+@numba.njit(cache=True)
+def _window_dots(z: NDArray[np.float64], p: NDArray[np.float64], nwin: int, acc: NDArray[np.float64]) -> None:
+    """``acc[r] = z . p[r:r+m]`` for the first ``nwin`` windows, as numpy's matmul loop sums it.
+
+    Each window's terms are added one by one from zero, term ``k`` of every window in turn
+    (SIMD across windows), four terms per pass over the windows.
+    """
+    m = z.size
+    for r in range(nwin):
+        acc[r] = 0.0
+    k = 0
+    while k + 4 <= m:
+        z0, z1, z2, z3 = z[k], z[k + 1], z[k + 2], z[k + 3]
+        for r in range(nwin):
+            b = r + k
+            acc[r] = (((acc[r] + z0 * p[b]) + z1 * p[b + 1]) + z2 * p[b + 2]) + z3 * p[b + 3]
+        k += 4
+    while k < m:
+        zk = z[k]
+        for r in range(nwin):
+            acc[r] += zk * p[r + k]
+        k += 1
+
+
+@numba.njit(cache=True)
+def _exact_few(
+    zq: NDArray[np.float64],
+    p: NDArray[np.float64],
+    mean: NDArray[np.float64],
+    sd: NDArray[np.float64],
+    flat: float,
+    threshold: float,
+    md: NDArray[np.float64],
+    cells: NDArray[np.float64],
+    out: NDArray[np.float64],
+) -> None:
+    """Exact distances where few windows pass MINDIST: ``sqrt(sum((zw - zq)^2) / m)``, those only.
+
+    ``md`` are the query's MINDISTs (one per window); a window whose MINDIST or distance is
+    above ``threshold`` gets inf.  ``cells`` is scratch.
+    """
+    m = zq.size
+    for r in range(md.size):
+        if not md[r] <= threshold:
+            out[r] = np.inf
+            continue
+        mu, s = mean[r], sd[r]
+        fl = s < flat
+        for k in range(m):
+            zw = 0.0 if fl else (p[r + k] - mu) / s
+            d = zw - zq[k]
+            cells[k] = d * d
+        ed = math.sqrt(pairwise_sum(cells, 0, m) / m)
+        out[r] = ed if ed <= threshold else np.inf
+
+
+@numba.njit(cache=True)
+def _exact_most(
+    zq: NDArray[np.float64],
+    p: NDArray[np.float64],
+    sd: NDArray[np.float64],
+    flat: float,
+    threshold: float,
+    md: NDArray[np.float64],
+    acc: NDArray[np.float64],
+    cells: NDArray[np.float64],
+    out: NDArray[np.float64],
+) -> None:
+    """Exact distances where most windows pass MINDIST, every window by its dot product.
+
+    ``sqrt(max(||zq||^2 + ||zw||^2 - 2 zq . p_r / sd_r, 0) / m)`` (``sum(zq) = 0`` removes
+    the window mean), numpy's matrix-product form; inf where the MINDIST ``md`` or the
+    distance is above ``threshold``.  ``acc`` and ``cells`` are scratch.
+    """
+    m = zq.size
+    nwin = md.size
+    for k in range(m):
+        cells[k] = zq[k] * zq[k]
+    zq2 = pairwise_sum(cells, 0, m)
+    _window_dots(zq, p, nwin, acc)
+    for r in range(nwin):
+        s = sd[r]
+        fl = s < flat
+        dot = 0.0 if fl else acc[r] / s
+        zw2 = 0.0 if fl else float(m)
+        v = zq2 + zw2 - 2 * dot
+        ed = math.sqrt((v if v >= 0.0 else 0.0) / m)  # np.maximum(v, 0.0)
+        out[r] = ed if md[r] <= threshold and ed <= threshold else np.inf
+
+
+@numba.njit(cache=True)
 def sax_profiles(
     p: NDArray[np.float64],
     qflat: NDArray[np.float64],
@@ -180,9 +323,12 @@ def sax_profiles(
     Query row ``i`` is ``qflat[first[i]:first[i]+m]``; rows ``group_start[g]`` to
     ``group_start[g+1]`` share the length ``m = group_m[g]`` (``2 <= m < p.size``, ``m <=
     PAIRWISE_MAX``).  ``sq_table`` is the SAX table squared, ``flat`` the deviation below
-    which a curve is not normalised, ``dense`` :data:`stylize.matchers.sax.DENSE`.  Returns
-    ``(dist, tiebreak)`` as :func:`stylize.matchers.sax.profiles` defines them; entries past
-    a row's last start are left unset.
+    which a curve is not normalised, ``dense`` :data:`stylize.matchers.sax.DENSE`: as in
+    ``sax.profiles_numpy``, a length whose share of (query, window) pairs within
+    ``threshold`` by MINDIST is at least ``dense`` takes the matrix-product form of the
+    exact distance, else the direct one.  Returns ``(dist, tiebreak)`` as
+    :func:`stylize.matchers.sax.profiles` defines them; entries past a row's last start
+    are left unset.
     """
     n = p.size
     c = np.empty(n + 1)
@@ -203,76 +349,24 @@ def sax_profiles(
     cum = np.empty((w + 1, n))
     mean = np.empty(n)
     sd = np.empty(n)
-    cells = np.empty(max(w, n))
     acc = np.empty(n)
+    cells = np.empty(max(w, n))
     for g in range(group_m.size):
         m = group_m[g]
         lo, hi = group_start[g], group_start[g + 1]
         nwin = n - m + 1
-        _window_words(p, c, c2, m, w, bp, flat, words, mean, sd, cum)
+        _window_words(p, c, c2, m, w, bp, flat, words, mean, sd, cum, acc)
+        n_pass = 0
         for i in range(lo, hi):
             f = first[i]
             _query_word(qflat[f : f + m], m, w, bp, flat, zq[f : f + m], qwords[i])
-        # MINDIST / sqrt(m): sqrt(m / w) * sqrt(sum_k dist(q_k, p_k)^2) / sqrt(m)
-        root_mw, root_m = math.sqrt(m / w), math.sqrt(m)
-        n_pass = 0
+            n_pass += _mindists(qwords[i], words, nwin, m, sq_table, threshold, acc, cells, tie[i])
         for i in range(lo, hi):
-            if w < 8:  # numpy adds fewer than 8 cells one by one: cell k for all windows in turn
-                for r in range(nwin):
-                    acc[r] = 0.0
-                for k in range(w):
-                    row = sq_table[qwords[i, k]]
-                    for r in range(nwin):
-                        acc[r] += row[words[k, r]]
+            z, md, out = zq[first[i] : first[i] + m], tie[i, :nwin], dist[i, :nwin]
+            if n_pass == 0:
+                out[:] = np.inf
+            elif n_pass < dense * ((hi - lo) * nwin):
+                _exact_few(z, p, mean, sd, flat, threshold, md, cells, out)
             else:
-                for r in range(nwin):
-                    for k in range(w):
-                        cells[k] = sq_table[qwords[i, k], words[k, r]]
-                    acc[r] = pairwise_sum(cells, 0, w)
-            for r in range(nwin):
-                md = root_mw * math.sqrt(acc[r]) / root_m
-                tie[i, r] = md
-                n_pass += 1 if md <= threshold else 0
-        if n_pass and n_pass < dense * ((hi - lo) * nwin):
-            # few windows pass: the exact z-normalised distance of those only
-            for i in range(lo, hi):
-                f = first[i]
-                for r in range(nwin):
-                    if not tie[i, r] <= threshold:
-                        dist[i, r] = np.inf
-                        continue
-                    mu, s = mean[r], sd[r]
-                    fl = s < flat
-                    for k in range(m):
-                        zw = 0.0 if fl else (p[r + k] - mu) / s
-                        d = zw - zq[f + k]
-                        cells[k] = d * d
-                    ed = math.sqrt(pairwise_sum(cells, 0, m) / m)
-                    dist[i, r] = ed if ed <= threshold else np.inf
-        elif n_pass:
-            # most pass: ||zq||^2 + ||zw||^2 - 2 zq . p_r / sd_r (sum(zq) = 0 removes the mean)
-            for i in range(lo, hi):
-                f = first[i]
-                for k in range(m):
-                    cells[k] = zq[f + k] * zq[f + k]
-                zq2 = pairwise_sum(cells, 0, m)
-                # every window's dot product at once, term k for all windows in turn: each
-                # window's terms are still added one by one from zero (SIMD across windows)
-                for r in range(nwin):
-                    acc[r] = 0.0
-                for k in range(m):
-                    z = zq[f + k]
-                    for r in range(nwin):
-                        acc[r] += z * p[r + k]
-                for r in range(nwin):
-                    fl = sd[r] < flat
-                    dot = 0.0 if fl else acc[r] / sd[r]
-                    zw2 = 0.0 if fl else float(m)
-                    v = zq2 + zw2 - 2 * dot
-                    ed = math.sqrt((v if v >= 0.0 else 0.0) / m)  # np.maximum(v, 0.0)
-                    dist[i, r] = ed if tie[i, r] <= threshold and ed <= threshold else np.inf
-        else:
-            for i in range(lo, hi):
-                for r in range(nwin):
-                    dist[i, r] = np.inf
+                _exact_most(z, p, sd, flat, threshold, md, acc, cells, out)
     return dist, tie

@@ -386,13 +386,14 @@ def profiles(
             float(DENSE),
         )
         starts = np.arange(n)
-        ends = (
-            starts + np.fromiter((queries[i].span for i in order), dtype=np.int64, count=len(order))[:, None]
-        )
         for m, idx, lo, hi in zip(by_m, by_m.values(), group_start[:-1], group_start[1:], strict=True):
             nwin = n - m + 1
             s = starts[:nwin]
-            rows = zip(idx, ends[lo:hi, :nwin], dist[lo:hi, :nwin], tie[lo:hi, :nwin], strict=True)
-            for i, e, d, t in rows:
-                out[i] = Profile(queries[i], s, e, d, t)
+            ends: dict[int, NDArray[np.int64]] = {}  # one array per span (queries of a length share it)
+            for i, d, t in zip(idx, dist[lo:hi, :nwin], tie[lo:hi, :nwin], strict=True):
+                qq = queries[i]
+                e = ends.get(qq.span)
+                if e is None:
+                    e = ends[qq.span] = s + qq.span
+                out[i] = Profile(qq, s, e, d, t)
     return [pr for pr in out if pr is not None]
