@@ -28,6 +28,7 @@ from typing import Literal
 
 import numpy as np
 
+from stylize._coverage_kernel import hopeful
 from stylize.errors import ToonfaceError
 from stylize.matchers import Match, Profile
 
@@ -82,14 +83,11 @@ class Coverage:
 
     def _eligible_any(self, profiles: Sequence[Profile]) -> np.ndarray:
         """Per profile: does any span have an uncovered interior and a distance within the threshold?"""
-        sizes = np.array([pr.dist.size for pr in profiles])
-        dist = np.concatenate([pr.dist for pr in profiles])
-        starts = np.concatenate([pr.starts for pr in profiles])
-        ends = np.concatenate([pr.ends for pr in profiles])
-        ok = (dist <= self.threshold) & (self.cs[ends] - self.cs[starts] == 0)
-        c = np.concatenate([[0], np.cumsum(ok)])
-        edges = np.concatenate([[0], np.cumsum(sizes)])
-        return c[edges[1:]] - c[edges[:-1]] > 0
+        sizes = np.fromiter((pr.dist.size for pr in profiles), np.int64, len(profiles))
+        within = np.concatenate([pr.dist for pr in profiles]) <= self.threshold
+        starts = np.concatenate([pr.starts for pr in profiles]).astype(np.int64, copy=False)
+        ends = np.concatenate([pr.ends for pr in profiles]).astype(np.int64, copy=False)
+        return hopeful(within, starts, ends, self.cs, sizes)  # compiled: stops at the first eligible span
 
     def _offer_group(self, group: list[Profile]) -> None:
         cs, threshold = self.cs, self.threshold

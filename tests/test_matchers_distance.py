@@ -207,3 +207,32 @@ def test_spans_over_covered_edges_are_inf_and_the_rest_unchanged():
             assert np.all(np.isinf(pr.dist[~ok]))
             np.testing.assert_array_equal(pr.starts, w.starts)
             np.testing.assert_array_equal(pr.ends, w.ends)
+
+
+def test_coverage_finds_the_hopeful_profiles_as_the_numpy_form_did():
+    from stylize.coverage import Coverage
+    from stylize.matchers import Profile
+
+    rng = np.random.default_rng(43)
+    for _ in range(100):
+        n = int(rng.integers(3, 200))
+        cov = Coverage(n, threshold=float(rng.choice([0.05, 0.5, np.inf])))
+        cov.used[:] = rng.random(n - 1) < rng.choice([0.0, 0.3, 0.8])
+        cov.cs[1:] = np.cumsum(cov.used)
+        profs = []
+        for _k in range(int(rng.integers(1, 12))):
+            span = int(rng.integers(1, n))
+            size = int(rng.integers(0, n - span + 1))
+            starts = np.sort(rng.choice(n - span, size, replace=False)) if size else np.zeros(0, np.int64)
+            dist = rng.random(size).astype(rng.choice([np.float64, np.float32]))
+            dist[rng.random(size) < 0.2] = np.inf
+            profs.append(Profile(None, starts, starts + span, dist))
+        sizes = np.array([pr.dist.size for pr in profs])
+        dist = np.concatenate([pr.dist for pr in profs])
+        starts = np.concatenate([pr.starts for pr in profs]).astype(np.int64)
+        ends = np.concatenate([pr.ends for pr in profs]).astype(np.int64)
+        ok = (dist <= cov.threshold) & (cov.cs[ends] - cov.cs[starts] == 0)
+        c = np.concatenate([[0], np.cumsum(ok)])
+        edges = np.concatenate([[0], np.cumsum(sizes)])
+        want = c[edges[1:]] - c[edges[:-1]] > 0
+        np.testing.assert_array_equal(cov._eligible_any(profs), want)

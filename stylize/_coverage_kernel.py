@@ -1,0 +1,36 @@
+"""Compiled loop of :meth:`stylize.coverage.Coverage.offer`: which profiles can still match.
+
+:func:`hopeful` is, per profile of a round, whether any candidate span is within the
+threshold and has an uncovered interior: ``within[k] and cs[ends[k]] == cs[starts[k]]``
+(``cs`` counts the covered edges before each sample) for some ``k`` of the profile.  The
+numpy form it replaces took the whole round's arrays through four passes and a cumulative
+sum; this stops at a profile's first eligible span.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+
+@numba.njit(cache=True)
+def hopeful(
+    within: NDArray[np.bool_],
+    starts: NDArray[np.int64],
+    ends: NDArray[np.int64],
+    cs: NDArray[np.int64],
+    sizes: NDArray[np.int64],
+) -> NDArray[np.bool_]:
+    """Per profile (``sizes[i]`` consecutive candidates each): is any candidate eligible?"""
+    out = np.zeros(sizes.size, dtype=np.bool_)
+    k = 0
+    for i in range(sizes.size):
+        stop = k + sizes[i]
+        while k < stop:
+            if within[k] and cs[ends[k]] == cs[starts[k]]:
+                out[i] = True
+                break
+            k += 1
+        k = stop
+    return out
