@@ -17,6 +17,11 @@ the bit:
   for the only BLAS case, a length with a single window;
 - symbols are ``np.searchsorted(breakpoints, v, side="right")``: how many breakpoints are
   not above ``v``.
+
+Every function is compiled with ``error_model="numpy"``: a float division by zero gives
+inf/nan as in numpy instead of raising, so no division is checked and the loops over
+windows vectorise.  (No zero divisor's result is used: a flat window's or query's
+deviation is never divided by.)
 """
 
 from __future__ import annotations
@@ -32,7 +37,7 @@ PAIRWISE_MAX = 8192  # numpy may sum longer rows in buffer-sized pieces: not mir
 
 # One explicit signature: numba crashes loading a cached recursive function compiled for
 # several argument types (a literal 0 and an int64 ``lo`` make two).
-@numba.njit("float64(float64[::1], int64, int64)", cache=True)
+@numba.njit("float64(float64[::1], int64, int64)", cache=True, error_model="numpy")
 def pairwise_sum(a: NDArray[np.float64], lo: int, n: int) -> float:
     """``np.add.reduce(a[lo:lo+n])`` by numpy's pairwise summation, in its order of additions.
 
@@ -71,7 +76,7 @@ def pairwise_sum(a: NDArray[np.float64], lo: int, n: int) -> float:
     return pairwise_sum(a, lo, n2) + pairwise_sum(a, lo + n2, n - n2)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _symbol(v: float, bp: NDArray[np.float64]) -> int:
     """``np.searchsorted(bp, v, side="right")``: how many breakpoints are not above ``v``.
 
@@ -83,7 +88,7 @@ def _symbol(v: float, bp: NDArray[np.float64]) -> int:
     return k
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _window_words(
     p: NDArray[np.float64],
     c: NDArray[np.float64],
@@ -138,7 +143,7 @@ def _window_words(
                 wk[r] += 0 if z[r] < beta else 1
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _query_word(
     q: NDArray[np.float64],
     m: int,
@@ -174,7 +179,7 @@ def _query_word(
         prev = cum
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _mindists(
     qword: NDArray[np.int64],
     words: NDArray[np.int64],
@@ -214,7 +219,7 @@ def _mindists(
     return n_pass
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _window_dots(z: NDArray[np.float64], p: NDArray[np.float64], nwin: int, acc: NDArray[np.float64]) -> None:
     """``acc[r] = z . p[r:r+m]`` for the first ``nwin`` windows, as numpy's matmul loop sums it.
 
@@ -238,7 +243,7 @@ def _window_dots(z: NDArray[np.float64], p: NDArray[np.float64], nwin: int, acc:
         k += 1
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _exact_few(
     zq: NDArray[np.float64],
     p: NDArray[np.float64],
@@ -270,7 +275,7 @@ def _exact_few(
         out[r] = ed if ed <= threshold else np.inf
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _exact_most(
     zq: NDArray[np.float64],
     p: NDArray[np.float64],
@@ -304,7 +309,7 @@ def _exact_most(
         out[r] = ed if md[r] <= threshold and ed <= threshold else np.inf
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def sax_profiles(
     p: NDArray[np.float64],
     qflat: NDArray[np.float64],
