@@ -63,8 +63,8 @@ class Coverage:
         """Consider the profiles in order (consecutive ones of one segment form a group).
 
         A profile with no eligible span now has none later either (coverage
-        only grows), so the groups without any are found for all profiles at
-        once and skipped.
+        only grows), so the profiles without any are found for all profiles at
+        once and skipped, and with them the groups left empty.
         """
         if not profiles:
             return
@@ -76,8 +76,9 @@ class Coverage:
             j = i
             while j < len(profiles) and profiles[j].query.segment is seg:
                 j += 1
-            if any(hopeful[i:j]):
-                self._offer_group(list(profiles[i:j]))
+            group = [pr for pr, h in zip(profiles[i:j], hopeful[i:j], strict=True) if h]
+            if group:
+                self._offer_group(group)
                 done = self.done
             i = j
 

@@ -236,3 +236,53 @@ def test_coverage_finds_the_hopeful_profiles_as_the_numpy_form_did():
         edges = np.concatenate([[0], np.cumsum(sizes)])
         want = c[edges[1:]] - c[edges[:-1]] > 0
         np.testing.assert_array_equal(cov._eligible_any(profs), want)
+
+
+def _naive_offer(n, used, groups, threshold, search):
+    """The greedy rule one candidate at a time: per group the eligible span of smallest
+    (distance, start) (``best``) or (start, distance) (``first``), earlier profiles on ties."""
+    used = used.copy()
+    picks = []
+    for group in groups:
+        if used.all():
+            break
+        best = None
+        for pi, (starts, ends, dist) in enumerate(group):
+            for s, e, d in zip(starts.tolist(), ends.tolist(), dist.tolist(), strict=True):
+                if d <= threshold and not used[s:e].any():
+                    key = (d, s) if search == "best" else (s, d)
+                    if best is None or key < best[0]:
+                        best = (key, pi, s, e)
+        if best is not None:
+            used[best[2] : best[3]] = True
+            picks.append(best[1:])
+    return picks
+
+
+@pytest.mark.parametrize("search", ["best", "first"])
+def test_offer_accepts_what_the_greedy_rule_accepts(search):
+    from stylize.coverage import Coverage
+    from stylize.matchers import Profile
+
+    rng = np.random.default_rng(47)
+    for _ in range(80):
+        n = int(rng.integers(5, 120))
+        cov = Coverage(n, threshold=float(rng.choice([0.1, 0.5])), search=search)
+        cov.used[:] = rng.random(n - 1) < rng.choice([0.0, 0.3])
+        cov.cs[1:] = np.cumsum(cov.used)
+        start_used = cov.used.astype(bool)
+        profs, groups = [], []
+        for _g in range(int(rng.integers(1, 8))):
+            seg = ExampleSegment("x", "g", 0, 1, 60.0, Curve("x", [Key(0.0, 0.0), Key(1.0, 1.0)]))
+            group = []
+            for _k in range(int(rng.integers(1, 4))):
+                span = int(rng.integers(1, n))
+                starts = np.arange(n - span)
+                dist = np.round(rng.random(starts.size), 2)  # ties
+                profs.append(Profile(Query(seg, span, np.zeros(span + 1)), starts, starts + span, dist))
+                group.append((starts, starts + span, dist))
+            groups.append(group)
+        want = _naive_offer(n, start_used, groups, cov.threshold, search)
+        cov.offer(profs)
+        got = [(m.start, m.end) for m in cov.matches]
+        assert got == [(s, e) for _, s, e in want]
