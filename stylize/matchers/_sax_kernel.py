@@ -313,9 +313,8 @@ def _exact_most(
 def sax_profiles(
     p: NDArray[np.float64],
     qflat: NDArray[np.float64],
-    first: NDArray[np.int64],
-    group_start: NDArray[np.int64],
     group_m: NDArray[np.int64],
+    group_size: NDArray[np.int64],
     w: int,
     bp: NDArray[np.float64],
     sq_table: NDArray[np.float64],
@@ -325,9 +324,9 @@ def sax_profiles(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(queries x starts) exact distances and MINDISTs, both per sample, padded past each last start.
 
-    Query row ``i`` is ``qflat[first[i]:first[i]+m]``; rows ``group_start[g]`` to
-    ``group_start[g+1]`` share the length ``m = group_m[g]`` (``2 <= m < p.size``, ``m <=
-    PAIRWISE_MAX``).  ``sq_table`` is the SAX table squared, ``flat`` the deviation below
+    ``qflat`` holds the query rows one after the other: first ``group_size[0]`` rows of
+    length ``group_m[0]``, then ``group_size[1]`` of ``group_m[1]``, ... (``2 <= m <
+    p.size``, ``m <= PAIRWISE_MAX``).  ``sq_table`` is the SAX table squared, ``flat`` the deviation below
     which a curve is not normalised, ``dense`` :data:`stylize.matchers.sax.DENSE`: as in
     ``sax.profiles_numpy``, a length whose share of (query, window) pairs within
     ``threshold`` by MINDIST is at least ``dense`` takes the matrix-product form of the
@@ -345,7 +344,15 @@ def sax_profiles(
     for i in range(1, n):
         c[i + 1] = c[i] + p[i]
         c2[i + 1] = c2[i] + p[i] * p[i]
-    nq = first.size
+    nq = int(group_size.sum())
+    first = np.empty(nq, dtype=np.int64)  # where each row starts in qflat
+    group_start = np.zeros(group_m.size + 1, dtype=np.int64)
+    f = 0
+    for g in range(group_m.size):
+        group_start[g + 1] = group_start[g] + group_size[g]
+        for i in range(group_start[g], group_start[g + 1]):
+            first[i] = f
+            f += group_m[g]
     dist = np.empty((nq, n))
     tie = np.empty((nq, n))
     zq = np.empty(qflat.size)

@@ -365,35 +365,21 @@ def profiles(
             out[i] = pr
     if by_m:
         order = [i for idx in by_m.values() for i in idx]
-        counts = [len(idx) for idx in by_m.values()]
-        ms = np.fromiter(by_m, dtype=np.int64, count=len(by_m))
-        first = np.zeros(len(order), dtype=np.int64)
-        np.cumsum(np.repeat(ms, counts)[:-1], out=first[1:])
-        group_start = np.zeros(len(by_m) + 1, dtype=np.int64)
-        np.cumsum(counts, out=group_start[1:])
         qflat = np.concatenate([queries[i].q for i in order]).astype(np.float64, copy=False)
+        ms = np.fromiter(by_m, dtype=np.int64, count=len(by_m))
+        counts = np.fromiter(map(len, by_m.values()), dtype=np.int64, count=len(by_m))
         dist, tie = sax_profiles(
-            p,
-            qflat,
-            first,
-            group_start,
-            ms,
-            paa,
-            bp,
-            _sq_table(alphabet),
-            flat,
-            float(threshold),
-            float(DENSE),
+            p, qflat, ms, counts, paa, bp, _sq_table(alphabet), flat, float(threshold), float(DENSE)
         )
-        starts = np.arange(n)
-        for m, idx, lo, hi in zip(by_m, by_m.values(), group_start[:-1], group_start[1:], strict=True):
-            nwin = n - m + 1
-            s = starts[:nwin]
-            ends: dict[int, NDArray[np.int64]] = {}  # one array per span (queries of a length share it)
+        # starts, and starts + span, as views of one range (the values of np.arange(nwin) + span)
+        ranges = np.arange(2 * n + 1)
+        lo = 0
+        for m, idx in by_m.items():
+            nwin, hi = n - m + 1, lo + len(idx)
+            s = ranges[:nwin]
             for i, d, t in zip(idx, dist[lo:hi, :nwin], tie[lo:hi, :nwin], strict=True):
                 qq = queries[i]
-                e = ends.get(qq.span)
-                if e is None:
-                    e = ends[qq.span] = s + qq.span
+                e = ranges[qq.span : qq.span + nwin] if 0 <= qq.span <= n else s + qq.span
                 out[i] = Profile(qq, s, e, d, t)
+            lo = hi
     return [pr for pr in out if pr is not None]
