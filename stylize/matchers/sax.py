@@ -24,6 +24,16 @@ Flat curves
     A window (or query) whose standard deviation is below ``FLAT`` times the
     channel's range is not normalised (its z-normalisation is all zeros),
     so that a hold matches a hold and not amplified tracker noise.
+
+Computation
+    :func:`profiles` runs one compiled pass per call
+    (:mod:`stylize.matchers._sax_kernel`) that repeats the arithmetic of the
+    numpy form, :func:`profiles_numpy`, operation for operation, so both give
+    the same profiles to the bit.  Per query length, the exact distances of
+    the windows MINDIST lets through are summed directly when fewer than
+    ``DENSE`` of the (query, window) pairs pass, else from one dot product
+    per window (numpy's matrix-product form); both forms are kept because
+    their last bits differ.
 """
 
 from __future__ import annotations
@@ -330,7 +340,8 @@ def profiles(
     One compiled pass (:func:`stylize.matchers._sax_kernel.sax_profiles`) for
     every query shorter than the motion curve: the same arithmetic as
     :func:`profiles_numpy`, so the same profiles to the bit.  A query as long
-    as the motion curve (a single window) goes to :func:`profiles_numpy`.
+    as the motion curve (a single window, whose product numpy does by BLAS)
+    or longer than ``PAIRWISE_MAX`` samples goes to :func:`profiles_numpy`.
     The windows' words are computed afresh in each call (cheaper than a
     cache: most lengths of a call are new to the motion curve); a ``cache``
     keyword is accepted and ignored.
