@@ -182,9 +182,11 @@ def test_compiled_profiles_equal_the_numpy_form_on_a_strided_motion_curve():
         np.testing.assert_array_equal(g.tiebreak, r.tiebreak)
 
 
-def test_more_paa_segments_than_samples_is_a_project_error_in_both_forms():
+def test_more_paa_segments_than_samples_or_none_are_project_errors():
     motion = _motion(np.cumsum(np.random.default_rng(2).normal(size=50)))
     queries = [_query(np.arange(12.0)), _query(np.arange(4.0))]
     for fn in (sax.profiles, sax.profiles_numpy):
         with pytest.raises(ToonfaceError, match="w=5 PAA segments is more than the 4 samples"):
             fn(motion, queries, paa=5)
+    with pytest.raises(ToonfaceError, match="w must be at least 1"):
+        sax.profiles(motion, queries, paa=0)

@@ -354,6 +354,8 @@ def profiles(
         inf), ``tiebreak`` = ``MINDIST / sqrt(n)``.
     """
     bp = breakpoints(alphabet)  # validates
+    if paa < 1:
+        raise ToonfaceError(f"SAX: w={paa} PAA segments; w must be at least 1")
     p = np.ascontiguousarray(motion.p, dtype=np.float64)
     n = p.size
     flat = FLAT * motion.range
