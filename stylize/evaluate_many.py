@@ -7,8 +7,8 @@ arithmetic, are the cost.  :func:`evaluate_curves` does the per-curve
 bookkeeping exactly as ``evaluate`` does, then solves the Bezier frames of
 all curves in one call of the model's own :func:`~stylize.model.solve_bezier_u`
 and :func:`~stylize.model.bezier_point`: every step there is elementwise
-(one row per frame), so each frame gets the same arithmetic on the same
-values as in its own curve's ``evaluate``.
+(one row per frame, the controls of each Bezier interval once), so each frame
+gets the same arithmetic on the same values as in its own curve's ``evaluate``.
 """
 
 from __future__ import annotations
@@ -33,7 +33,8 @@ def evaluate_curves(
         A curve without keys (as ``evaluate``).
     """
     outs: list[NDArray[np.float64]] = []
-    xs, ys, ts, where = [], [], [], []
+    xs, ys, ts, rs, where = [], [], [], [], []
+    n_intervals = 0
     for ci, (curve, t) in enumerate(zip(curves, times, strict=True)):
         tt = np.atleast_1d(np.asarray(t, dtype=float))
         n = len(curve.keys)
@@ -56,7 +57,10 @@ def evaluate_curves(
         out[before] = kv[0]  # Bezier frames are never before or after: same order as evaluate
         out[after] = kv[-1]
         if np.any(bez):
-            x, y = curve._bezier_controls(seg[bez])
+            intervals, rows = np.unique(seg[bez], return_inverse=True)  # controls once per interval
+            x, y = curve._bezier_controls(intervals)
+            rs.append(rows + n_intervals)
+            n_intervals += intervals.size
             xs.append(x)
             ys.append(y)
             ts.append(tt[bez])
@@ -64,7 +68,8 @@ def evaluate_curves(
         outs.append(out)
     if xs:
         x, y, tt = np.concatenate(xs, axis=1), np.concatenate(ys, axis=1), np.concatenate(ts)
-        vals = bezier_point(y, solve_bezier_u(x, tt))
+        rows = np.concatenate(rs)
+        vals = bezier_point(y[:, rows], solve_bezier_u(x, tt, rows))
         o = 0
         for (ci, bez), tb in zip(where, ts, strict=True):
             outs[ci][bez] = vals[o : o + tb.size]

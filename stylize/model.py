@@ -38,6 +38,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from stylize._bezier_kernel import bisect_step
 from stylize.errors import ToonfaceError
 
 Interpolation = Literal["constant", "linear", "bezier"]
@@ -255,9 +256,10 @@ class Curve:
         return x, y
 
     def _eval_bezier(self, tt: NDArray[np.float64], seg: NDArray[np.int64]) -> NDArray[np.float64]:
-        x, y = self._bezier_controls(seg)
-        u = solve_bezier_u(x, tt)
-        return bezier_point(y, u)
+        intervals, rows = np.unique(seg, return_inverse=True)  # controls once per interval
+        x, y = self._bezier_controls(intervals)
+        u = solve_bezier_u(x, tt, rows)
+        return bezier_point(y[:, rows], u)
 
     def slope(self, t: ArrayLike) -> NDArray[np.float64]:
         """Exact derivative (value units per frame) of :meth:`evaluate` at frame(s) ``t``.
@@ -319,25 +321,35 @@ def bezier_derivative(c: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray
     return 3 * mu**2 * (c[1] - c[0]) + 6 * mu * u * (c[2] - c[1]) + 3 * u**2 * (c[3] - c[2])
 
 
-def solve_bezier_u(x: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
+def solve_bezier_u(
+    x: NDArray[np.float64], t: NDArray[np.float64], rows: NDArray[np.int64] | None = None
+) -> NDArray[np.float64]:
     """Smallest ``u`` in [0, 1] with ``x(u) = t`` for cubic Beziers in time, vectorized.
 
     ``x(0) <= t <= x(1)``.  The first crossing is bracketed on a grid of 32
     cells (``x(u)`` may fold back when handles overlap in time; a fold
     narrower than a cell is not seen), then bisected and polished by Newton
     steps kept inside the bracket; accurate to ~1e-14 in ``u``.
+
+    ``x`` holds one Bezier per time of ``t`` (shape (4, m)), or with ``rows``
+    one per interval (shape (4, k)), time ``i`` then lying in interval
+    ``rows[i]``: the grid is evaluated once per interval instead of once per
+    time, every value as before (elementwise), so the same ``u``.
     """
     grid = np.linspace(0.0, 1.0, 33)
-    xg = bezier_point(x[:, :, None], grid[None, :])  # (m, 33)
+    xg = bezier_point(x[:, :, None], grid[None, :])  # (m, 33), or (k, 33) per interval
+    if rows is not None:
+        xg, x = xg[rows], x[:, rows]
     j = np.argmax(xg >= t[:, None], axis=1)
     j = np.where((xg >= t[:, None]).any(axis=1), j, 32)
     lo = grid[np.maximum(j - 1, 0)]
     hi = grid[j]
+    mid = 0.5 * (lo + hi)
+    at = np.stack([1.0 - mid, mid])  # (1 - mid, mid) of every bracket
+    cubes = np.empty_like(at)
     for _ in range(44):  # 2**-5 * 2**-44 ~ 6e-15, then Newton polishes
-        mid = 0.5 * (lo + hi)
-        below = bezier_point(x, mid) < t
-        lo = np.where(below, mid, lo)
-        hi = np.where(below, hi, mid)
+        # x(mid) < t moves lo, else hi: a compiled loop given numpy's cubes (stylize._bezier_kernel)
+        bisect_step(x, t, lo, hi, at, np.power(at, 3, out=cubes))
     u = 0.5 * (lo + hi)
     for _ in range(2):
         dx = bezier_derivative(x, u)

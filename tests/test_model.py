@@ -128,3 +128,45 @@ def test_slope_is_the_derivative_of_evaluate():
     numeric = (c.evaluate(t + h) - c.evaluate(t - h)) / (2 * h)
     np.testing.assert_allclose(c.slope(t), numeric, atol=1e-5)
     assert c.slope(-1.0) == 0.0 and c.slope(40.0) == 0.0 and c.slope(22.0) == 0.0
+
+
+def _numpy_solve(x, t):
+    """solve_bezier_u's numpy form before its compiled bisection step (one Bezier per time)."""
+    from stylize.model import bezier_derivative, bezier_point
+
+    grid = np.linspace(0.0, 1.0, 33)
+    xg = bezier_point(x[:, :, None], grid[None, :])
+    j = np.argmax(xg >= t[:, None], axis=1)
+    j = np.where((xg >= t[:, None]).any(axis=1), j, 32)
+    lo, hi = grid[np.maximum(j - 1, 0)], grid[j]
+    for _ in range(44):
+        mid = 0.5 * (lo + hi)
+        below = bezier_point(x, mid) < t
+        lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
+    u = 0.5 * (lo + hi)
+    for _ in range(2):
+        dx = bezier_derivative(x, u)
+        fx = bezier_point(x, u) - t
+        step = np.where(np.abs(dx) > 1e-12, fx / np.where(np.abs(dx) > 1e-12, dx, 1.0), 0.0)
+        u = np.clip(u - step, lo, hi)
+    return u
+
+
+def test_bezier_solve_equals_its_numpy_form_to_the_bit():
+    from stylize.model import solve_bezier_u
+
+    rng = np.random.default_rng(53)
+    for _ in range(60):
+        k = int(rng.integers(1, 40))
+        t0 = np.cumsum(rng.uniform(0.01, 30.0, k)) * 10 ** rng.uniform(-2, 2)
+        d = rng.uniform(0.01, 30.0, k)
+        # handles up to the whole interval each: x(u) folds back where they overlap
+        a = rng.choice([0.0, 1 / 3, 1.0, 0.7], k) * d
+        b = rng.choice([0.0, 1 / 3, 1.0, 0.9], k) * d
+        x = np.stack([t0, t0 + a, t0 + d - b, t0 + d])
+        rows = rng.integers(0, k, int(rng.integers(1, 500)))
+        t = x[0, rows] + rng.random(rows.size) * (x[3, rows] - x[0, rows])
+        t[: rows.size // 10] = x[0, rows[: rows.size // 10]]  # at the interval's start
+        want = _numpy_solve(x[:, rows], t)
+        np.testing.assert_array_equal(solve_bezier_u(x[:, rows], t), want)
+        np.testing.assert_array_equal(solve_bezier_u(x, t, rows), want)
