@@ -1,10 +1,12 @@
-"""Compiled loop of :meth:`stylize.coverage.Coverage.offer`: which profiles can still match.
+"""Compiled loops of :class:`stylize.coverage.Coverage`: which profiles can still match, and
+the longest uncovered run.
 
 :func:`hopeful` is, per profile of a round, whether any candidate span is within the
 threshold and has an uncovered interior: ``within[k] and cs[ends[k]] == cs[starts[k]]``
 (``cs`` counts the covered edges before each sample) for some ``k`` of the profile.  The
 numpy form it replaces took the whole round's arrays through four passes and a cumulative
-sum; this stops at a profile's first eligible span.
+sum; this stops at a profile's first eligible span.  :func:`longest_free_run` is
+``Coverage.largest_gap`` in one scan instead of five array passes.
 """
 
 from __future__ import annotations
@@ -34,3 +36,17 @@ def hopeful(
             k += 1
         k = stop
     return out
+
+
+@numba.njit(cache=True)
+def longest_free_run(used: NDArray[np.int64]) -> int:
+    """Length of the longest run of uncovered edges (``used == 0``), 0 if none."""
+    best = run = 0
+    for i in range(used.size):
+        if used[i] == 0:
+            run += 1
+            if run > best:
+                best = run
+        else:
+            run = 0
+    return best

@@ -28,7 +28,7 @@ from typing import Literal
 
 import numpy as np
 
-from stylize._coverage_kernel import hopeful
+from stylize._coverage_kernel import hopeful, longest_free_run
 from stylize.errors import ToonfaceError
 from stylize.matchers import Match, Profile
 
@@ -54,10 +54,7 @@ class Coverage:
 
     def largest_gap(self) -> int:
         """Length in frames of the longest uncovered run (what a new match can span at most)."""
-        free = np.concatenate([[0], (self.used == 0).astype(np.int64), [0]])
-        d = np.diff(free)
-        starts, ends = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
-        return int((ends - starts).max()) if starts.size else 0
+        return longest_free_run(self.used)  # compiled scan
 
     def offer(self, profiles: Sequence[Profile]) -> None:
         """Consider the profiles in order (consecutive ones of one segment form a group).

@@ -286,3 +286,16 @@ def test_offer_accepts_what_the_greedy_rule_accepts(search):
         cov.offer(profs)
         got = [(m.start, m.end) for m in cov.matches]
         assert got == [(s, e) for _, s, e in want]
+
+
+def test_largest_gap_is_the_longest_uncovered_run():
+    from stylize.coverage import Coverage
+
+    rng = np.random.default_rng(59)
+    for n in [0, 1, 2, 3, *rng.integers(4, 300, 100).tolist()]:
+        cov = Coverage(n, threshold=0.1)
+        cov.used[:] = rng.random(cov.used.size) < rng.choice([0.0, 0.2, 0.7, 1.0])
+        free = np.concatenate([[0], (cov.used == 0).astype(np.int64), [0]])
+        d = np.diff(free)
+        runs = np.flatnonzero(d == -1) - np.flatnonzero(d == 1)
+        assert cov.largest_gap() == (int(runs.max()) if runs.size else 0)
