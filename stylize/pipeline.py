@@ -89,12 +89,13 @@ def _figures(
     )
 
 
-def _check_paa(segments: list[ExampleSegment], fps: float, scale: float, paa: int) -> None:
-    usable = [sg for sg in segments if sg.span_frames(fps, scale) >= 2]  # shorter ones make no query
-    if not usable:
+def _check_paa(segments: list[ExampleSegment], spans: np.ndarray, scale: float, paa: int) -> None:
+    """``paa`` fits the shortest query: ``spans`` are the segments' span_frames at ``scale``."""
+    usable = np.flatnonzero(spans >= 2)  # shorter ones make no query
+    if not usable.size:
         return
-    sg = min(usable, key=lambda sg: sg.span_frames(fps, scale))
-    m = sg.span_frames(fps, scale) + 1
+    i = int(usable[np.argmin(spans[usable])])  # the first of the shortest
+    sg, m = segments[i], int(spans[i]) + 1
     if paa > m:
         raise ToonfaceError(
             f"parameter paa={paa}: w is larger than segment {sg.first}..{sg.last} of example curve "
@@ -139,8 +140,11 @@ def _curve_steps(
     matches = []
     # The HMM's path does its own time scaling: one query per segment.
     scales = (1.0,) if method == "hmm" else params.scales
+    if segments:
+        spans = span_table(segments, fps, scales)  # every segment's span at every scale, once
+        shortest = spans[:, list(scales).index(min(scales))]
     if method == "sax" and segments:
-        _check_paa(segments, fps, min(scales), params.paa)
+        _check_paa(segments, shortest, min(scales), params.paa)
     # A channel that hardly moves (tracker noise on a shape the face does not use) is not
     # matched: a bridge within gap_tolerance keys it, as an animator would leave it nearly flat.
     if segments and np.ptp(motion.p) > params.min_range:
@@ -149,8 +153,6 @@ def _curve_steps(
         if method == "sax":
             kw["cache"] = {}
         tables: dict = {}
-        spans = span_table(segments, fps, scales)  # every segment's span at every scale, once
-        shortest = spans[:, list(scales).index(min(scales))]
         for c0 in range(0, len(segments), CHUNK):
             gap = cov.largest_gap()
             if gap < 2:

@@ -106,3 +106,18 @@ def test_real_artist_keys_work_as_a_database_through_sax(real_take, external):
     out, report = stylize(sub, Database(db_takes), "sax", any_channel=True, skip_short=True, k=3, paa=3)
     assert report.total.matches > 0
     assert all(np.all(np.isfinite(c.values)) for c in out.curves.values())
+
+
+def test_a_paa_too_large_names_the_first_shortest_segment(real_take, database):
+    from stylize.errors import ToonfaceError
+    from stylize.segmentation import segment_dictionary
+
+    sub = real_take.subset(["jawOpen"])
+    for scales in ((0.8, 1.0, 1.25), (1.25,)):
+        segs = segment_dictionary(database, "jawOpen", motion_fps=sub.fps)
+        usable = [sg for sg in segs if sg.span_frames(sub.fps, min(scales)) >= 2]
+        sg = min(usable, key=lambda sg: sg.span_frames(sub.fps, min(scales)))
+        m = sg.span_frames(sub.fps, min(scales)) + 1
+        paa = m + 1
+        with pytest.raises(ToonfaceError, match=f"segment {sg.first}[.][.]{sg.last} .* [(]{m} samples"):
+            stylize(sub, database, "sax", scales=scales, paa=paa)
