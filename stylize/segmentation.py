@@ -149,6 +149,8 @@ def curve_table(curve: Curve, per_frame: float) -> tuple[NDArray[np.float64], ND
     Blender 5 does); where x(u) folds back only the first crossing of each
     time is kept, which is the value Blender takes.  Linear intervals need
     their ends only and constant ones a step.  x is strictly increasing.
+    The points come from compiled loops (:mod:`stylize._curve_table_kernel`)
+    with :func:`~stylize.model.bezier_point`'s arithmetic, to the bit.
     """
     kt, kv = curve.times, curve.values
     n = len(curve)
@@ -226,7 +228,8 @@ def segment_curve(
     Returns
     -------
     list of ExampleSegment
-        Whole curve first, then its descendants, in pre-order.
+        Whole curve first, then its descendants, in pre-order (the cuts by the
+        compiled :func:`stylize._segmentation_kernel.split_tree`).
 
     Raises
     ------
