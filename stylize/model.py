@@ -340,8 +340,8 @@ def solve_bezier_u(
     xg = bezier_point(x[:, :, None], grid[None, :])  # (m, 33), or (k, 33) per interval
     if rows is not None:
         xg, x = xg[rows], x[:, rows]
-    j = np.argmax(xg >= t[:, None], axis=1)
-    j = np.where((xg >= t[:, None]).any(axis=1), j, 32)
+    reached = xg >= t[:, None]
+    j = np.where(reached.any(axis=1), np.argmax(reached, axis=1), 32)
     lo = grid[np.maximum(j - 1, 0)]
     hi = grid[j]
     mid = 0.5 * (lo + hi)
