@@ -150,8 +150,6 @@ def _curve_steps(
     if segments and np.ptp(motion.p) > params.min_range:
         cov = Coverage(motion.n, threshold=float(params.threshold), search=params.search)
         kw = params.as_dict()
-        if method == "sax":
-            kw["cache"] = {}
         tables: dict = {}
         for c0 in range(0, len(segments), CHUNK):
             gap = cov.largest_gap()

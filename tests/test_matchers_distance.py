@@ -117,18 +117,6 @@ def test_kernel_profiles_equal_the_numpy_form_to_the_bit(offset):
             np.testing.assert_array_equal(g.dist, r)
 
 
-def test_pairwise_sums_are_numpys_sums():
-    from stylize.matchers._distance_kernel import PAIRWISE_MAX, pairwise_sums
-
-    rng = np.random.default_rng(7)
-    m = np.concatenate([np.arange(0, 300), rng.integers(300, PAIRWISE_MAX + 1, 60), [PAIRWISE_MAX]])
-    flat = rng.normal(size=int(m.sum())) * 10 ** rng.uniform(-6, 6, int(m.sum()))
-    first = np.cumsum(m) - m
-    got = pairwise_sums(flat, first, m)
-    want = np.array([flat[a : a + k].sum() for a, k in zip(first, m, strict=True)])
-    np.testing.assert_array_equal(got, want)
-
-
 def test_queries_are_every_new_span_of_every_segment_read_from_its_table():
     from stylize.examples import keyed_take
     from stylize.matchers import TABLE_STEP, make_queries

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from stylize.errors import ToonfaceError
-from stylize.matchers import _sax_kernel, sax
+from stylize.matchers import sax
 from tests.naive import sax as naive
 from tests.test_matchers_distance import _motion, _query
 
@@ -104,18 +104,6 @@ def test_mindists_of_all_lengths_in_one_pass_equal_one_length_at_a_time():
             assert np.array_equal(got[m], want)
             ref = np.array([[sax.mindist(q, ww[j : j + 1], m, a)[0] for j in range(len(ww))] for q in qw])
             np.testing.assert_allclose(got[m], ref / np.sqrt(m), rtol=1e-12)
-
-
-def test_pairwise_sum_is_numpys_to_the_bit():
-    rng = np.random.default_rng(17)
-    lengths = [*range(0, 300), 383, 511, 512, 1000, 1029, 4096, _sax_kernel.PAIRWISE_MAX]
-    for n in lengths:
-        lo = int(rng.integers(0, 5))
-        a = rng.normal(size=lo + n + 3) * 10.0 ** rng.uniform(-6, 6)
-        assert _sax_kernel.pairwise_sum(a, lo, n) == np.add.reduce(a[lo : lo + n]), n
-        x = a[lo : lo + n - n % 3].reshape(3, -1) if n >= 3 else a[None, lo : lo + n]
-        rows = [_sax_kernel.pairwise_sum(np.ascontiguousarray(r), 0, r.size) for r in x]
-        assert np.array_equal(rows, np.add.reduce(x, axis=1))  # numpy's row sums: pairwise per row
 
 
 def _curve_with_holds(rng, n):

@@ -13,7 +13,7 @@ the numpy form to the bit:
 - the SSE with the offset removed and the distance ``sqrt(SSE / n(s)) / range`` are the same
   expressions as before, evaluated left to right.
 
-:func:`pairwise_sums` is ``q.sum()`` of each query by numpy's pairwise summation.
+``q.sum()`` of each query is :func:`stylize._pairwise.pairwise_sums` (numpy's pairwise summation).
 """
 
 from __future__ import annotations
@@ -22,53 +22,11 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from stylize._pairwise import PAIRWISE_MAX, pairwise_sums
+
+__all__ = ["OFFSET_CODES", "PAIRWISE_MAX", "distance_matrix", "pairwise_sums"]
+
 OFFSET_CODES = {"none": 0, "mean": 1, "start": 2}
-PAIRWISE_MAX = 8192  # numpy sums longer arrays in buffer-sized pieces: not mirrored here
-
-
-@numba.njit(cache=True)
-def _pairwise(a: NDArray[np.float64], lo: int, n: int) -> float:
-    """numpy's pairwise sum of ``a[lo:lo+n]``: 8 partial sums per block, halves above 128."""
-    if n < 8:
-        res = 0.0
-        for i in range(lo, lo + n):
-            res += a[i]
-        return res
-    if n <= 128:
-        r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
-        r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
-        i = 8
-        stop = n - n % 8
-        while i < stop:
-            j = lo + i
-            r0 += a[j]
-            r1 += a[j + 1]
-            r2 += a[j + 2]
-            r3 += a[j + 3]
-            r4 += a[j + 4]
-            r5 += a[j + 5]
-            r6 += a[j + 6]
-            r7 += a[j + 7]
-            i += 8
-        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-        while i < n:
-            res += a[lo + i]
-            i += 1
-        return res
-    n2 = n // 2
-    n2 -= n2 % 8
-    return _pairwise(a, lo, n2) + _pairwise(a, lo + n2, n - n2)
-
-
-@numba.njit(cache=True)
-def pairwise_sums(
-    flat: NDArray[np.float64], first: NDArray[np.int64], m: NDArray[np.int64]
-) -> NDArray[np.float64]:
-    """``flat[first[i]:first[i]+m[i]].sum()`` for every i, numpy's order (``m[i] <= PAIRWISE_MAX``)."""
-    out = np.empty(first.size)
-    for i in range(first.size):
-        out[i] = _pairwise(flat, first[i], m[i])
-    return out
 
 
 @numba.njit(cache=True)

@@ -45,9 +45,10 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.stats import norm
 
+from stylize._pairwise import PAIRWISE_MAX
 from stylize.errors import ToonfaceError
 from stylize.matchers import MotionCurve, Profile, Query
-from stylize.matchers._sax_kernel import PAIRWISE_MAX, sax_profiles
+from stylize.matchers._sax_kernel import sax_profiles
 
 FLAT = 0.01
 DENSE = 0.25  # above this fraction of windows passing MINDIST, exact distances by one matrix product
@@ -343,8 +344,7 @@ def profiles(
     as the motion curve (a single window, whose product numpy does by BLAS)
     or longer than ``PAIRWISE_MAX`` samples goes to :func:`profiles_numpy`.
     The windows' words are computed afresh in each call (cheaper than a
-    cache: most lengths of a call are new to the motion curve); a ``cache``
-    keyword is accepted and ignored.
+    cache: most lengths of a call are new to the motion curve).
 
     Returns
     -------
