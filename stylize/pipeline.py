@@ -29,7 +29,7 @@ from stylize.couple import couple, parse_groups
 from stylize.coverage import Coverage
 from stylize.errors import ToonfaceError
 from stylize.evaluate_many import evaluate_curves
-from stylize.matchers import MATCHERS, MotionCurve, Profile, Query, make_queries, motion_curve
+from stylize.matchers import MATCHERS, MotionCurve, Profile, Query, make_queries, motion_curve, motion_curves
 from stylize.model import Curve, Database, Take
 from stylize.params import (
     DEFAULT_AMPLITUDE,
@@ -104,10 +104,17 @@ def _check_paa(segments: list[ExampleSegment], spans: np.ndarray, scale: float, 
 
 
 def stylize_curve(
-    curve: Curve, fps: float, database: Database, method: str, params: Params, path: str = ""
+    curve: Curve,
+    fps: float,
+    database: Database,
+    method: str,
+    params: Params,
+    path: str = "",
+    motion: MotionCurve | None = None,
 ) -> tuple[Curve, int]:
-    """One channel: (stylized curve, number of matches).  ``params`` must be resolved."""
-    steps = _curve_steps(curve, fps, database, method, params, path)
+    """One channel: (stylized curve, number of matches).  ``params`` must be resolved; ``motion``
+    (optional) is the curve's :func:`~stylize.matchers.motion_curve` if already made."""
+    steps = _curve_steps(curve, fps, database, method, params, path, motion)
     matcher = MATCHERS[method]
     try:
         request = next(steps)
@@ -119,14 +126,21 @@ def stylize_curve(
 
 
 def _curve_steps(
-    curve: Curve, fps: float, database: Database, method: str, params: Params, path: str = ""
+    curve: Curve,
+    fps: float,
+    database: Database,
+    method: str,
+    params: Params,
+    path: str = "",
+    motion: MotionCurve | None = None,
 ) -> Generator[tuple[MotionCurve, list[Query], dict], list[Profile], tuple[Curve, int]]:
     """:func:`stylize_curve` as a generator: yields each round's ``(motion, queries, keywords)``
     for the matcher and is sent its profiles, so that a driver can run the rounds of several
     channels in lock step (one matcher call for all of them); returns (curve, matches)."""
-    motion = motion_curve(
-        curve, fps, smooth_frames=params.smooth_frames, path=path, curvature=method == "hmm"
-    )
+    if motion is None:
+        motion = motion_curve(
+            curve, fps, smooth_frames=params.smooth_frames, path=path, curvature=method == "hmm"
+        )
     segments = segment_dictionary(
         database,
         curve.name,
@@ -177,7 +191,7 @@ def _curve_steps(
     return out, len(kept)
 
 
-def _lock_step(take: Take, database: Database, method: str, p: Params, src: str):
+def _lock_step(take: Take, database: Database, method: str, p: Params, src: str, motions: dict):
     """Every channel's rounds in lock step: one :func:`stylize.matchers.hmm.profiles_many`
     (one Viterbi pass) per round for all channels still matching; identical results."""
     from stylize.matchers.hmm import profiles_many
@@ -188,7 +202,7 @@ def _lock_step(take: Take, database: Database, method: str, p: Params, src: str)
     gens, pending = {}, {}
     for n in names:
         t = time.perf_counter()
-        g = _curve_steps(take.curves[n], take.fps, database, method, p, src)
+        g = _curve_steps(take.curves[n], take.fps, database, method, p, src, motions[n])
         try:
             pending[n] = next(g)
             gens[n] = g
@@ -217,27 +231,44 @@ _SHARED: tuple | None = None  # what forked workers inherit (never pickled)
 
 
 def _one_channel(name: str) -> tuple[str, Curve, int, float]:
-    take, database, method, p, src = _SHARED  # type: ignore[misc]
+    take, database, method, p, src, motions = _SHARED  # type: ignore[misc]
     t0 = time.perf_counter()
-    curve, n = stylize_curve(take.curves[name], take.fps, database, method, p, path=src)
+    curve, n = stylize_curve(take.curves[name], take.fps, database, method, p, src, motions[name])
     return name, curve, n, time.perf_counter() - t0
 
 
 def _run_channels(take: Take, database: Database, method: str, p: Params, src: str, jobs: int):
-    """Every channel through :func:`stylize_curve`, in ``jobs`` forked processes if more than 1."""
+    """Every channel through :func:`stylize_curve`, in ``jobs`` forked processes if more than 1.
+
+    The channels' motion curves are made first, all together
+    (:func:`~stylize.matchers.motion_curves`); that time is shared evenly in
+    the channels' seconds.
+    """
     global _SHARED
-    _SHARED = (take, database, method, p, src)
+    names = list(take.curves)
+    t0 = time.perf_counter()
+    made = motion_curves(
+        [take.curves[n] for n in names],
+        take.fps,
+        smooth_frames=p.smooth_frames,
+        path=src,
+        curvature=method == "hmm",
+    )
+    motions = dict(zip(names, made, strict=True))
+    share = (time.perf_counter() - t0) / max(len(names), 1)
+    _SHARED = (take, database, method, p, src, motions)
     try:
-        names = list(take.curves)
         if method == "hmm" and jobs == 1:
-            return _lock_step(take, database, method, p, src)
-        if jobs == 1 or len(names) < 2 or "fork" not in multiprocessing.get_all_start_methods():
-            return [_one_channel(n) for n in names]
-        ctx = multiprocessing.get_context("fork")
-        with concurrent.futures.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
-            return list(pool.map(_one_channel, names, chunksize=max(1, len(names) // (4 * jobs))))
+            out = _lock_step(take, database, method, p, src, motions)
+        elif jobs == 1 or len(names) < 2 or "fork" not in multiprocessing.get_all_start_methods():
+            out = [_one_channel(n) for n in names]
+        else:
+            ctx = multiprocessing.get_context("fork")
+            with concurrent.futures.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+                out = list(pool.map(_one_channel, names, chunksize=max(1, len(names) // (4 * jobs))))
     finally:
         _SHARED = None
+    return [(n, c, k, secs + share) for n, c, k, secs in out]
 
 
 def stylize(

@@ -74,6 +74,30 @@ def test_motion_curve_without_curvature_keeps_values_and_slopes():
     assert np.all(np.isfinite(full.curvature)) and np.all(np.isnan(lean.curvature))
 
 
+def test_motion_curves_smoothed_together_equal_each_filtered_alone():
+    from scipy.signal import savgol_filter
+
+    from stylize.errors import ToonfaceError
+    from stylize.matchers import motion_curves
+
+    rng = np.random.default_rng(8)
+    lengths = [200, 200, 57, 200, 6, 57, 9]  # equal lengths are stacked; 6 is too short to smooth
+    curves = [Curve.from_samples(f"c{i}", np.cumsum(rng.normal(0, 0.02, n))) for i, n in enumerate(lengths)]
+    got = motion_curves(curves, 60.0, smooth_frames=7)
+    assert [m.name for m in got] == [c.name for c in curves]
+    for c, m in zip(curves, got, strict=True):
+        p = c.evaluate(c.times[0] + np.arange(len(c)))
+        np.testing.assert_array_equal(m.p, p)
+        if p.size > 7:
+            for d, have in ((0, m.smooth), (1, m.slope), (2, m.curvature)):
+                np.testing.assert_array_equal(have, savgol_filter(p, 7, 3, deriv=d, mode="interp"))
+        else:
+            np.testing.assert_array_equal(m.slope, np.gradient(p))
+    bad = [curves[0], Curve.from_samples("three", np.zeros(3)), Curve.from_samples("two", np.zeros(2))]
+    with pytest.raises(ToonfaceError, match="three"):
+        motion_curves(bad, 60.0)
+
+
 def _draw_queries(rng, p, count):
     """Random queries of every kind the kernel meets: short, long (FFT), whole, flat, repeated lengths."""
     n = p.size

@@ -27,7 +27,16 @@ from stylize.matchers._query_kernel import read_table
 from stylize.model import Curve
 from stylize.segmentation import ExampleSegment, curve_table, span_table
 
-__all__ = ["MATCHERS", "Match", "MotionCurve", "Profile", "Query", "make_queries", "motion_curve"]
+__all__ = [
+    "MATCHERS",
+    "Match",
+    "MotionCurve",
+    "Profile",
+    "Query",
+    "make_queries",
+    "motion_curve",
+    "motion_curves",
+]
 
 RANGE_FLOOR = 1e-6
 TABLE_STEP = 1.0 / 8.0
@@ -78,6 +87,43 @@ def motion_curve(
         If the curve has NaNs, fewer than 4 keys, or gaps (keys more than
         1.5 frames apart): stylize expects dense mocap with a key per frame.
     """
+    return motion_curves([curve], fps, smooth_frames=smooth_frames, path=path, curvature=curvature)[0]
+
+
+def motion_curves(
+    curves: Sequence[Curve], fps: float, *, smooth_frames: int = 7, path: str = "", curvature: bool = True
+) -> list[MotionCurve]:
+    """:func:`motion_curve` of several curves (a take's channels).
+
+    Curves of equal length are smoothed together: one ``savgol_filter`` per
+    derivative along the rows of their stacked samples, which is the
+    filter of each row on its own, to the bit (its edge fits are one
+    least-squares solve with a right-hand side per row; tested).  Curves are
+    checked in order, so the first bad one is the one named.
+    """
+    sampled = [_sampled(c, path) for c in curves]
+    out: list[MotionCurve | None] = [None] * len(sampled)
+    win = smooth_frames | 1
+    by_n: dict[int, list[int]] = {}
+    for i, (p, _) in enumerate(sampled):
+        if smooth_frames > 3 and p.size > smooth_frames:
+            by_n.setdefault(p.size, []).append(i)
+        else:
+            s1 = np.gradient(p)
+            out[i] = MotionCurve(curves[i].name, p, fps, sampled[i][1], p.copy(), s1, np.gradient(s1))
+    for n, idx in by_n.items():
+        P = np.stack([sampled[i][0] for i in idx])
+        S = savgol_filter(P, win, 3, mode="interp", axis=-1)
+        S1 = savgol_filter(P, win, 3, deriv=1, mode="interp", axis=-1)
+        S2 = savgol_filter(P, win, 3, deriv=2, mode="interp", axis=-1) if curvature else None
+        for r, i in enumerate(idx):
+            s2 = S2[r] if S2 is not None else np.full(n, np.nan)
+            out[i] = MotionCurve(curves[i].name, sampled[i][0], fps, sampled[i][1], S[r], S1[r], s2)
+    return [m for m in out if m is not None]
+
+
+def _sampled(curve: Curve, path: str) -> tuple[NDArray[np.float64], float]:
+    """The curve at every frame from its first key to its last, checked (see :func:`motion_curve`)."""
     where = f"{path}: " if path else ""
     t, v = curve.times, curve.values
     if t.size < 4:
@@ -94,19 +140,10 @@ def motion_curve(
             "stylize expects dense mocap with a key per frame (resample or fill the gap first)"
         )
     n = round(t[-1] - t[0]) + 1
-    frames = t[0] + np.arange(n)
-    p = curve.evaluate(frames)
+    p = curve.evaluate(t[0] + np.arange(n))
     if not np.all(np.isfinite(p)):
         raise ToonfaceError(f"{where}channel {curve.name!r} evaluates to NaN")
-    if smooth_frames > 3 and n > smooth_frames:
-        win = smooth_frames | 1
-        s = savgol_filter(p, win, 3, mode="interp")
-        s1 = savgol_filter(p, win, 3, deriv=1, mode="interp")
-        s2 = savgol_filter(p, win, 3, deriv=2, mode="interp") if curvature else np.full(n, np.nan)
-    else:
-        s, s1 = p.copy(), np.gradient(p)
-        s2 = np.gradient(s1)
-    return MotionCurve(curve.name, p, fps, float(t[0]), s, s1, s2)
+    return p, float(t[0])
 
 
 @dataclass(frozen=True, eq=False)
