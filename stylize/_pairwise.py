@@ -3,6 +3,10 @@
 The compiled matcher kernels reproduce numpy's sums to the bit (so that their results equal
 the numpy code they replaced); numpy reduces a contiguous row by pairwise summation, which
 this module mirrors for rows up to ``PAIRWISE_MAX`` terms.
+
+numba's cache does not see changes in a function another file's kernel
+calls: after editing this file, delete the ``__pycache__`` of
+``stylize/matchers`` so that the distance and SAX kernels compile afresh.
 """
 
 from __future__ import annotations
