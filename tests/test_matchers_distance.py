@@ -81,18 +81,20 @@ def test_motion_curves_smoothed_together_equal_each_filtered_alone():
     from stylize.matchers import motion_curves
 
     rng = np.random.default_rng(8)
-    lengths = [200, 200, 57, 200, 6, 57, 9]  # equal lengths are stacked; 6 is too short to smooth
+    lengths = [200, 200, 57, 200, 6, 57, 9, 31, 31]  # equal lengths are stacked; 6 is too short
     curves = [Curve.from_samples(f"c{i}", np.cumsum(rng.normal(0, 0.02, n))) for i, n in enumerate(lengths)]
-    got = motion_curves(curves, 60.0, smooth_frames=7)
-    assert [m.name for m in got] == [c.name for c in curves]
-    for c, m in zip(curves, got, strict=True):
-        p = c.evaluate(c.times[0] + np.arange(len(c)))
-        np.testing.assert_array_equal(m.p, p)
-        if p.size > 7:
-            for d, have in ((0, m.smooth), (1, m.slope), (2, m.curvature)):
-                np.testing.assert_array_equal(have, savgol_filter(p, 7, 3, deriv=d, mode="interp"))
-        else:
-            np.testing.assert_array_equal(m.slope, np.gradient(p))
+    for frames in (5, 7, 9, 15, 21):  # stacked up to 7, one at a time above
+        got = motion_curves(curves, 60.0, smooth_frames=frames)
+        assert [m.name for m in got] == [c.name for c in curves]
+        win = frames | 1
+        for c, m in zip(curves, got, strict=True):
+            p = c.evaluate(c.times[0] + np.arange(len(c)))
+            np.testing.assert_array_equal(m.p, p)
+            if p.size > frames:
+                for d, have in ((0, m.smooth), (1, m.slope), (2, m.curvature)):
+                    np.testing.assert_array_equal(have, savgol_filter(p, win, 3, deriv=d, mode="interp"))
+            else:
+                np.testing.assert_array_equal(m.slope, np.gradient(p))
     bad = [curves[0], Curve.from_samples("three", np.zeros(3)), Curve.from_samples("two", np.zeros(2))]
     with pytest.raises(ToonfaceError, match="three"):
         motion_curves(bad, 60.0)

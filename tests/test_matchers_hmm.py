@@ -145,3 +145,48 @@ def test_nearest_distances_equal_brute_force():
         qs = np.concatenate([np.round(rng.normal(size=(40, 3)), 1), pts[:3]])  # some exact hits
         brute = np.sqrt(((qs[:, None, :] - pts[None, :, :]) ** 2).sum(axis=2)).min(axis=1)
         np.testing.assert_allclose(nearest_distances(pts, qs), brute, rtol=1e-14, atol=0)
+
+
+def test_compiled_recursion_equals_the_numpy_form_to_the_bit():
+    from tests.naive import viterbi_numpy
+
+    rng = np.random.default_rng(44)
+    for trial in range(12):
+        dtype = np.float32 if trial % 3 else np.float64
+        K = int(rng.integers(1, 4))
+        ms = [int(rng.integers(2, 60)) for _ in range(K)]
+        # odd trials on a grid of quarters (exact in binary): many equal costs, so ties decide paths
+        coarse = trial % 2 == 1
+
+        def grid(x, coarse=coarse):
+            return np.round(x * 4) / 4 if coarse else x
+
+        ps = [grid(np.cumsum(rng.normal(0, 0.3, m))) for m in ms]
+        phi_ps = [grid(rng.normal(size=(m, 3))) for m in ms]
+        breaks = [(rng.random(m - 1) < 0.1) if m > 1 else None for m in ms]
+        S = int(rng.integers(1, 8))
+        mot = rng.integers(0, K, S)
+        q = [grid(np.cumsum(rng.normal(0, 0.3, int(rng.integers(1, 25))))) for _ in range(S)]
+        phi_q = [grid(rng.normal(size=(x.size, 3))) for x in q]
+        lam = np.ones(S) if coarse else rng.uniform(0.3, 3, S)  # lambda 1 keeps the grid's ties
+        band = int(rng.integers(1, 9))
+        args = (phi_ps, ps, mot, phi_q, q, lam, band, dtype, breaks)
+        got_c, got_s, got_b = hmm.viterbi_multi(*args)
+        ref_c, ref_s, ref_b = viterbi_numpy.viterbi_multi(*args)
+        for s in range(S):
+            assert got_c[s].dtype == ref_c[s].dtype
+            np.testing.assert_array_equal(got_c[s], ref_c[s])
+            ends = np.flatnonzero(np.isfinite(ref_c[s]))
+            np.testing.assert_array_equal(got_s[s][ends], ref_s[s][ends])
+            for e in ends:
+                np.testing.assert_array_equal(got_b(s, int(e)), ref_b(s, int(e)))
+        bound = np.array([np.nanmin(np.where(np.isfinite(c), c, np.nan), initial=np.inf) for c in ref_c])
+        bound = np.where(np.isfinite(bound), bound * rng.uniform(0.9, 1.3, S), 1.0)
+        got_c, got_s, got_b = hmm.viterbi_multi(*args, bound)
+        for s in range(S):
+            within = ref_c[s] <= bound[s]
+            np.testing.assert_array_equal(got_c[s][within], ref_c[s][within])
+            assert not np.any(got_c[s][~within] <= bound[s])
+            for e in np.flatnonzero(within):
+                assert got_s[s][e] == ref_s[s][e]
+                np.testing.assert_array_equal(got_b(s, int(e)), ref_b(s, int(e)))

@@ -39,6 +39,7 @@ __all__ = [
 ]
 
 RANGE_FLOOR = 1e-6
+STACK_WINDOW = 7  # savgol windows up to this are exact on stacked rows (motion_curves)
 TABLE_STEP = 1.0 / 8.0
 
 
@@ -95,11 +96,15 @@ def motion_curves(
 ) -> list[MotionCurve]:
     """:func:`motion_curve` of several curves (a take's channels).
 
-    Curves of equal length are smoothed together: one ``savgol_filter`` per
-    derivative along the rows of their stacked samples, which is the
-    filter of each row on its own, to the bit (its edge fits are one
-    least-squares solve with a right-hand side per row; tested).  Curves are
-    checked in order, so the first bad one is the one named.
+    With a window of up to ``STACK_WINDOW`` frames (the default is 7),
+    curves of equal length are smoothed together: one ``savgol_filter`` per
+    derivative along the rows of their stacked samples, which is the filter
+    of each row on its own, to the bit (its edge fits are one least-squares
+    solve with a right-hand side per row; tested).  With longer windows
+    LAPACK solves several right-hand sides in another order, so the edge
+    samples would differ in the last bits: those curves are filtered one
+    at a time.  Curves are checked in order, so the first bad one is the
+    one named.
     """
     sampled = [_sampled(c, path) for c in curves]
     out: list[MotionCurve | None] = [None] * len(sampled)
@@ -107,12 +112,14 @@ def motion_curves(
     by_n: dict[int, list[int]] = {}
     for i, (p, _) in enumerate(sampled):
         if smooth_frames > 3 and p.size > smooth_frames:
-            by_n.setdefault(p.size, []).append(i)
+            # one group per length when stacking is exact, else one group per curve
+            by_n.setdefault(p.size if win <= STACK_WINDOW else -1 - i, []).append(i)
         else:
             s1 = np.gradient(p)
             out[i] = MotionCurve(curves[i].name, p, fps, sampled[i][1], p.copy(), s1, np.gradient(s1))
-    for n, idx in by_n.items():
+    for idx in by_n.values():
         P = np.stack([sampled[i][0] for i in idx])
+        n = P.shape[1]
         S = savgol_filter(P, win, 3, mode="interp", axis=-1)
         S1 = savgol_filter(P, win, 3, deriv=1, mode="interp", axis=-1)
         S2 = savgol_filter(P, win, 3, deriv=2, mode="interp", axis=-1) if curvature else None

@@ -30,15 +30,13 @@ def viterbi_chain(
     jumps: NDArray,  # (D, M): jumps[d - 1, j] = |p(j) - p(j - d)|, inf where j < d or over a break
     phi_q: NDArray,  # (n, 3) node features, same float type
     dq: NDArray,  # (n,): dq[i] = lambda |q(i) - q(i-1)| (dq[0] unused)
-    limit: NDArray,  # (n,) float64: drop the chain at node i if every cost exceeds limit[i]
-    check_every: int,  # check the limit at nodes 0, i % check_every == 0 and i == check_last
-    check_last: int,
+    limit: NDArray,  # (n,) float64: a state whose cost at node i exceeds limit[i] is dropped (inf)
     use_limit: bool,
     cost: NDArray,  # out (M,): the best cost ending at each state (inf if none, or if dropped)
     start: NDArray,  # out (M,) int64: the first state of that path
     back: NDArray,  # out (n - 1, M) int16: back[i - 1, j] = jump d into j at node i (0: none)
 ) -> bool:
-    """Run one chain; return False if it was dropped by ``limit`` (``cost`` is then all inf)."""
+    """Run one chain; return False if ``limit`` dropped all its states (``cost`` is then all inf)."""
     n = phi_q.shape[0]
     D, M = jumps.shape
     inf = cost.dtype.type(np.inf)
@@ -137,8 +135,6 @@ def viterbi_chains(
     qoff: NDArray,  # (S + 1,) int64
     limit: NDArray,  # (T,) float64, the same rows (ignored unless use_limit)
     use_limit: bool,
-    check_every: int,
-    check_last: int,
     cost: NDArray,  # out (S, m)
     start: NDArray,  # out (S, m) int64
     back: NDArray,  # out flat int16, room for every chain's (n - 1) x M pointers
@@ -158,8 +154,6 @@ def viterbi_chains(
             phi_q[a:b],
             dq[a:b],
             limit[a:b] if use_limit else limit,
-            check_every,
-            check_last,
             use_limit,
             cost[s, :M],
             start[s, :M],

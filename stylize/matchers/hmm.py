@@ -148,7 +148,6 @@ def viterbi_multi(
     ms = np.array([x.size for x in ps], dtype=np.int64)
     m = int(ms.max())
     lens = np.array([len(x) for x in q], dtype=np.int64)
-    nmax = int(lens.max()) if S else 0
     D = max(min(band, m - 1), 1)
     # per motion curve, padded to m states: features and jump costs in dtype
     PM = np.full((K, 3, m), np.inf, dtype=dtype)
@@ -170,7 +169,7 @@ def viterbi_multi(
     room = int(np.sum((lens - 1) * ms[mot]))
     backs = np.empty(room, dtype=np.int16)
     back_at = np.empty(S, dtype=np.int64)
-    viterbi_chains(PM, JM, ms, mot, PQ, DQ, qoff, limit, use, 4, nmax - 1, cost, start, backs, back_at)
+    viterbi_chains(PM, JM, ms, mot, PQ, DQ, qoff, limit, use, cost, start, backs, back_at)
 
     def back(s: int, end: int) -> NDArray[np.int64]:
         n, M = int(lens[s]), int(ms[mot[s]])
