@@ -87,9 +87,10 @@ def viterbi_batch(
     band : largest jump k - j.
     breaks : (M - 1,) bool, optional; ``breaks[j]`` forbids every jump over
         the edge from state j to j + 1 (used for the compacted uncovered runs).
-    dtype : float type of the cost arrays; :func:`profiles` uses float32 (a
-        fifth faster, same matches on the real take; the cost per node is
-        then good to ~1e-6 relative), the exactness tests float64.
+    dtype : float type of the costs; :func:`profiles` uses float32 (chosen
+        when the recursion was numpy, where it was a fifth faster; the same
+        matches on the real take, the cost per node good to ~1e-6
+        relative), the exactness tests float64.
     bound : (S,) optional; the largest path cost of interest per chain.  A
         state is dropped (its cost set to ``inf``) as soon as no path
         through it can end within it: its cost so far plus the smallest
