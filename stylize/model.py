@@ -38,7 +38,6 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from stylize._bezier_kernel import bisect_step
 from stylize.errors import ToonfaceError
 
 Interpolation = Literal["constant", "linear", "bezier"]
@@ -336,6 +335,10 @@ def solve_bezier_u(
     ``rows[i]``: the grid is evaluated once per interval instead of once per
     time, every value as before (elementwise), so the same ``u``.
     """
+    # compiled step imported here, not at module level: every stage imports the model,
+    # and only a Bezier solve needs numba (about 0.2 s to import)
+    from stylize._bezier_kernel import bisect_step
+
     grid = np.linspace(0.0, 1.0, 33)
     xg = bezier_point(x[:, :, None], grid[None, :])  # (m, 33), or (k, 33) per interval
     if rows is not None:
