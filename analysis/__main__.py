@@ -3,6 +3,6 @@
 import sys
 
 from analysis.cli import main
-from stylize.errors import run_cli
+from common.errors import run_cli
 
 sys.exit(run_cli(main))

@@ -27,7 +27,7 @@ from scipy import stats
 
 from analysis._design import CellMeans, cell_means
 from analysis._sphericity import gg_epsilon, hf_epsilon, mauchly
-from stylize.errors import ToonfaceError
+from common.errors import ToonfaceError
 
 COLUMNS: tuple[str, ...] = (
     "effect",
@@ -315,7 +315,7 @@ def mixed_anova(
 
     Examples
     --------
-    >>> from analysis.simulate import simulate_responses
+    >>> from tests.fixed_means import simulate_responses
     >>> d = simulate_responses(seed=1).query("question == 'appealing'")
     >>> t = mixed_anova(d, "rating", "participant", ["condition", "emotion"], ["sex"])
     >>> t.loc[t.effect == "condition", ["df1", "df2"]].values.tolist()

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from stylize.errors import ToonfaceError
+from common.errors import ToonfaceError
 
 
 class AnalysisWarning(UserWarning):

@@ -21,7 +21,7 @@ import pandas as pd
 from analysis._anova import AnovaFit, fit_mixed_anova
 from analysis._design import cell_means
 from analysis._ptukey import studentized_range_sf
-from stylize.errors import ToonfaceError
+from common.errors import ToonfaceError
 
 
 @dataclass

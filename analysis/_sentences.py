@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from analysis._posthoc import NewmanKeuls
-from analysis.responses import CONDITION_NAMES, EMOTION_ADJECTIVES
+from data_schema.names import CONDITION_NAMES, EMOTION_ADJECTIVES
 
 ADJECTIVES: dict[str, str] = {
     "expressive": "most expressive",

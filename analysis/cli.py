@@ -17,21 +17,21 @@ from pathlib import Path
 
 import pandas as pd
 
-from stylize.atomic import atomic_write
-from stylize.errors import ToonfaceError
+from common.atomic import atomic_write
+from common.cli import Parser, subcommands
+from common.errors import ToonfaceError
+from data_schema.names import EXPERIMENTS
 
 QUESTION_ALIASES = {"appeal": "appealing", "expressiveness": "expressive", "cartooniness": "cartoony"}
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="toonface analyze", description="mixed ANOVA, Newman-Keuls, Tables 1-2, figures"
-    )
-    sub = p.add_subparsers(dest="cmd", required=True)
+    p = Parser(prog="toonface analyze", description="mixed ANOVA, Newman-Keuls, Tables 1-2, figures")
+    sub = subcommands(p, "cmd")
 
     t = sub.add_parser("tables", help="Table 1 or 2 of the paper from response files")
     t.add_argument("responses", nargs="+", help="psych-DS folder(s) or response CSV(s)")
-    t.add_argument("--experiment", choices=["unrefined", "refined"], required=True)
+    t.add_argument("--experiment", choices=EXPERIMENTS, required=True)
     t.add_argument("--out", required=True, type=Path, help="output folder (created)")
     t.add_argument("--corrected", action="store_true", help="report Greenhouse-Geisser corrected df and p")
     t.add_argument("--alpha", type=float, default=0.05)
@@ -63,7 +63,7 @@ def _parser() -> argparse.ArgumentParser:
 
     f = sub.add_parser("figures", help="Figures 3-5: ratings per animation type and emotion; keyframe counts")
     f.add_argument("responses", nargs="*", help="psych-DS folder(s) or response CSV(s)")
-    f.add_argument("--experiment", choices=["unrefined", "refined"], default="unrefined")
+    f.add_argument("--experiment", choices=EXPERIMENTS, default="unrefined")
     f.add_argument("--out", required=True, type=Path, help="output folder (created)")
     f.add_argument("--reports", nargs="*", default=[], type=Path, help="stylize report JSON files (Figure 3)")
     return p

@@ -21,18 +21,17 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from analysis.responses import (
+from analysis.responses import experiment_data, load_responses
+from common.atomic import atomic_path
+from common.errors import ToonfaceError
+from data_schema.names import (
     CONDITION_NAMES,
-    CONDITIONS,
     EMOTION_ADJECTIVES,
     EMOTIONS,
+    EXPERIMENT_CONDITIONS,
     QUESTION_NAMES,
-    experiment_data,
-    load_responses,
 )
 from data_schema.responses import QUESTIONS
-from stylize.atomic import atomic_path
-from stylize.errors import ToonfaceError
 
 # grey levels and hatches that survive black-and-white print
 EMOTION_STYLE = {"anger": ("#4d4d4d", ""), "happiness": ("#bfbfbf", "//")}
@@ -91,7 +90,7 @@ def rating_figures(
     if not out_dir.is_dir():
         raise ToonfaceError("output folder does not exist", path=out_dir)
     data = experiment_data(load_responses(responses), experiment)
-    conditions = [c for c in CONDITIONS[experiment] if c in set(data["condition"])]
+    conditions = [c for c in EXPERIMENT_CONDITIONS[experiment] if c in set(data["condition"])]
     written: list[Path] = []
     for q in QUESTIONS:
         summ = rating_summary(data, q, conditions)

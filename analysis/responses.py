@@ -17,31 +17,9 @@ from typing import Literal
 
 import pandas as pd
 
+from common.errors import ToonfaceError
+from data_schema.names import EMOTIONS, EXPERIMENT_CONDITIONS
 from data_schema.responses import QUESTIONS, read_responses
-from stylize.errors import ToonfaceError
-
-CONDITIONS: dict[str, tuple[str, ...]] = {
-    "unrefined": ("artist", "mocap", "distance", "sax", "hmm"),
-    "refined": ("artist", "mocap", "distance", "sax", "hmm", "distance-refined", "hmm-refined"),
-}
-EMOTIONS: tuple[str, ...] = ("anger", "happiness")
-# the paper's words for the ids
-CONDITION_NAMES: dict[str, str] = {
-    "artist": "artist-created",
-    "mocap": "motion-capture",
-    "distance": "distance measure",
-    "sax": "SAX",
-    "hmm": "HMM",
-    "distance-refined": "distance measure refined",
-    "hmm-refined": "HMM refined",
-}
-QUESTION_NAMES: dict[str, str] = {
-    "expressive": "Expressiveness",
-    "appealing": "Appeal",
-    "cartoony": "Cartooniness",
-    "message": "Expression of the message",
-}
-EMOTION_ADJECTIVES: dict[str, str] = {"anger": "angry", "happiness": "happy"}
 
 
 def response_files(path: str | Path) -> list[Path]:
@@ -76,7 +54,7 @@ def load_responses(paths: str | Path | Iterable[str | Path]) -> pd.DataFrame:
 
 def _check_values(df: pd.DataFrame, experiment: str) -> None:
     allowed = {
-        "condition": CONDITIONS["refined"] if experiment == "refined" else CONDITIONS["unrefined"],
+        "condition": EXPERIMENT_CONDITIONS[experiment],
         "emotion": EMOTIONS,
         "question": QUESTIONS,
     }
@@ -105,7 +83,7 @@ def experiment_data(df: pd.DataFrame, experiment: Literal["unrefined", "refined"
         Unknown condition/emotion/question ids, refined rows whose
         experiment-1 participant has no experiment-1 rows, no rows at all.
     """
-    if experiment not in CONDITIONS:
+    if experiment not in EXPERIMENT_CONDITIONS:
         raise ToonfaceError(f"experiment must be 'unrefined' or 'refined', not {experiment!r}")
     exp1 = df[df["experiment"] == "unrefined"]
     if experiment == "unrefined":

@@ -24,11 +24,12 @@ from analysis._anova import AnovaFit, fit_mixed_anova
 from analysis._design import AnalysisWarning, cell_means
 from analysis._posthoc import newman_keuls_fit
 from analysis._sentences import posthoc_sentence
-from analysis.responses import CONDITIONS, EMOTIONS, QUESTION_NAMES, experiment_data, load_responses
+from analysis.responses import experiment_data, load_responses
+from common.atomic import atomic_write
+from common.errors import ToonfaceError
 from data_schema.analysis import anova_document, posthoc_document
+from data_schema.names import EMOTIONS, EXPERIMENT_CONDITIONS, QUESTION_NAMES
 from data_schema.responses import QUESTIONS
-from stylize.atomic import atomic_write
-from stylize.errors import ToonfaceError
 
 WITHIN = ("condition", "emotion")
 BETWEEN = ("sex",)
@@ -72,7 +73,7 @@ def fit_question(
     rows = data[data["question"] == question]
     if rows.empty:
         raise ToonfaceError(f"no answers to question {question!r}", path=source)
-    levels = {"condition": list(CONDITIONS[experiment]), "emotion": list(EMOTIONS)}
+    levels = {"condition": list(EXPERIMENT_CONDITIONS[experiment]), "emotion": list(EMOTIONS)}
     between = list(BETWEEN)
     sexes = sorted(map(str, rows["sex"].unique()))
     if len(sexes) < 2:

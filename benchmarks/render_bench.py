@@ -51,11 +51,11 @@ def child_toonface(out: Path, static_blend: Path, frames: int) -> None:
     import bpy
 
     t_bpy = time.perf_counter()
+    from curves.formats import read_take
     from render import action as A
     from render import batch as B
     from render import rig as R
     from render import scene as S
-    from stylize.formats import read_take
 
     scene = S.reset_scene()
     rig = R.procedural_rig()

@@ -32,11 +32,13 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from curves.formats import read_take  # noqa: E402
+from curves.model import Database  # noqa: E402
 from stylize.examples import load_database  # noqa: E402
-from stylize.formats import read_take  # noqa: E402
-from stylize.matchers import distance, hmm, make_queries, motion_curve, sax  # noqa: E402
-from stylize.model import Database  # noqa: E402
+from stylize.matchers import distance, hmm, sax  # noqa: E402
+from stylize.motion import motion_curve  # noqa: E402
 from stylize.pipeline import stylize  # noqa: E402
+from stylize.queries import make_queries  # noqa: E402
 from stylize.segmentation import segment_dictionary  # noqa: E402
 from tests.naive import sax as naive_sax  # noqa: E402
 from tests.naive import sse as naive_sse  # noqa: E402
@@ -89,7 +91,7 @@ import sys, time
 c0 = time.process_time()
 sys.path.insert(0, {repo!r})
 from stylize.examples import load_database
-from stylize.formats import read_take
+from curves.formats import read_take
 from stylize.pipeline import stylize
 take, db = read_take({take!r}), load_database()
 c1 = time.process_time()

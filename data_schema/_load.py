@@ -8,7 +8,7 @@ from typing import TypeVar
 
 from pydantic import BaseModel, ValidationError
 
-from stylize.errors import ToonfaceError
+from common.errors import ToonfaceError
 
 M = TypeVar("M", bound=BaseModel)
 

@@ -18,8 +18,8 @@ from typing import TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from common.errors import ToonfaceError
 from data_schema._load import load_json_model
-from stylize.errors import ToonfaceError
 
 T = TypeVar("T")
 

@@ -19,7 +19,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from study.config import SimulationConfig, StudyConfig
+from data_schema.names import Emotion
+from data_schema.study import SimulationConfig, StudyConfig
 
 _STRICT = ConfigDict(extra="forbid")
 SCHEMA_FILE = Path(__file__).with_name("protocol.schema.json")
@@ -30,11 +31,11 @@ class TakeSource(BaseModel):
 
     model_config = _STRICT
 
-    emotion: Literal["anger", "happiness"] = Field(description="emotion the take portrays")
+    emotion: Emotion = Field(description="emotion the take portrays")
     example: int = Field(ge=1, description="example number (1-based) within its emotion")
     file: str | None = Field(
         default=None,
-        description="take file (a format stylize.formats reads: Live Link CSV, canonical JSON, .anim, glTF)",
+        description="take file (a format curves.formats reads: Live Link CSV, canonical JSON, .anim, glTF)",
     )
     generate: Literal["performance", "keyed"] | None = Field(
         default=None,
@@ -108,7 +109,7 @@ class MethodsConfig(BaseModel):
 
 
 class PolishConfig(BaseModel):
-    """The deterministic polish step that makes the refined takes (protocol/polish.py).
+    """The deterministic polish step that makes the refined takes (stylize/polish.py).
 
     A stand-in for the paper's professional animator (30 minutes per clip).
     """

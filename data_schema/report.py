@@ -28,6 +28,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from data_schema._export import schema_document, write_schema_document
+from data_schema.names import Method
 
 SCHEMA_NAME = "toonface.report/1"
 SCHEMA_PATH = Path(__file__).with_name("report.schema.json")
@@ -55,7 +56,7 @@ class Report(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     schema_: Literal["toonface.report/1"] = Field(SCHEMA_NAME, alias="schema")
-    method: Literal["distance", "sax", "hmm"]
+    method: Method
     take: str = Field(description="source path or name of the mocap take")
     database: list[str] = Field(description="example files (or the embedded database's name)")
     params: dict[str, Any] = Field(description="every parameter of the run, defaults resolved")

@@ -12,7 +12,8 @@ from pathlib import Path
 import pandas as pd
 import pandera.pandas as pa
 
-from stylize.errors import ToonfaceError
+from common.errors import ToonfaceError
+from data_schema.names import QUESTION_IDS
 
 RESPONSE_COLUMNS: tuple[str, ...] = (
     "participant",  # id, letters/digits/dashes
@@ -37,7 +38,7 @@ RESPONSE_COLUMNS: tuple[str, ...] = (
     "software",  # "toonface=..;psychopy=..;python=.."
 )
 
-QUESTIONS: tuple[str, ...] = ("expressive", "appealing", "cartoony", "message")
+QUESTIONS: tuple[str, ...] = QUESTION_IDS
 
 RESPONSE_SCHEMA = pa.DataFrameSchema(
     {

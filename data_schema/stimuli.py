@@ -10,7 +10,7 @@
                 "example": 1, "audio": "audio/anger.wav",
                 "channel_map": {}}]}
 
-- ``take``: any file ``stylize.formats.read_take`` reads (canonical JSON,
+- ``take``: any file ``curves.formats.read_take`` reads (canonical JSON,
   Live Link CSV, Maya .anim) or a ``.blend`` whose action is the take.
 - ``rig``: ``"toonface-head"`` (the procedural head) or a ``.blend``/``.glb``/
   ``.gltf`` whose shape keys carry ARKit names (spellings are mapped).

@@ -13,7 +13,7 @@
 Times are frames at ``fps``; slopes are value units per frame; a weight is
 the handle's length in time as a fraction of the neighbouring interval
 (1/3 = non-weighted).  The field meanings are those of
-:class:`stylize.model.Key`.  Floats are written with Python's shortest
+:class:`curves.model.Key`.  Floats are written with Python's shortest
 round-trip repr, so a write/read cycle is bit-exact.
 
 The JSON Schema ``take.schema.json`` beside this module is generated from
@@ -38,7 +38,7 @@ Weight = Annotated[float, Field(allow_inf_nan=False, ge=0.0)]
 
 
 class KeyModel(BaseModel):
-    """One key; see :class:`stylize.model.Key`."""
+    """One key; see :class:`curves.model.Key`."""
 
     model_config = ConfigDict(extra="forbid", strict=True)
 

@@ -9,7 +9,7 @@ Modules, one purpose each:
 - :mod:`protocol.pipeline`: the five stages, :mod:`protocol.stylize_stage`,
   :mod:`protocol.render_stage`, :mod:`protocol.study_stage`, :mod:`protocol.analysis_stage`,
   :mod:`protocol.report` (with :mod:`protocol.report_html`, :mod:`protocol.report_analysis`);
-- :mod:`protocol.takes`: load, cut and join takes; :mod:`protocol.polish`: the refined
+- :mod:`curves.takes`: load, cut and join takes; :mod:`stylize.polish`: the refined
   stand-ins; :mod:`protocol.audio`: speech for the block with sound;
   :mod:`protocol.tomlwrite`: writing TOML.
 """

@@ -2,7 +2,7 @@
 
 import sys
 
+from common.errors import run_cli
 from protocol.main import main
-from stylize.errors import run_cli
 
 sys.exit(run_cli(main))

@@ -14,9 +14,9 @@ import wave
 from dataclasses import dataclass
 from pathlib import Path
 
+from common.atomic import atomic_path
+from common.errors import ToonfaceError
 from data_schema.protocol import AudioConfig
-from stylize.atomic import atomic_path
-from stylize.errors import ToonfaceError
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """The `toonface` command: one entry point that hands each stage its own CLI.
 
-    toonface curves info|convert|plot ...   (stylize.cli)
+    toonface curves info|convert|plot ...   (curves.cli)
     toonface stylize ...                    (stylize.cli)
     toonface render clips|sheet|compare|export-blend ...  (render.cli)
     toonface study run|simulate|schedule ... (study.cli)
@@ -16,20 +16,20 @@ from __future__ import annotations
 import importlib
 import sys
 
-from stylize.errors import run_cli
+from common.errors import run_cli
 
-COMMANDS: dict[str, tuple[str, str, bool]] = {
-    # name: (module, help, pass the command name on)
-    "curves": ("stylize.cli", "inspect, convert and plot curve files", True),
-    "stylize": ("stylize.cli", "stylize a mocap take against a database of hand-keyed curves", True),
-    "render": ("render.cli", "render clips, contact sheets and comparisons with headless Blender", False),
-    "study": ("study.cli", "run the rating experiment (real or simulated participants)", False),
-    "analyze": ("analysis.cli", "mixed ANOVA, Newman-Keuls, Tables 1-2 and figures", False),
-    "protocol": ("protocol.main", "run the paper's protocol end to end", False),
+COMMANDS: dict[str, tuple[str, str]] = {
+    # name: (module whose main(argv) takes the arguments after the name, help)
+    "curves": ("curves.cli", "inspect, convert and plot curve files"),
+    "stylize": ("stylize.cli", "stylize a mocap take against a database of hand-keyed curves"),
+    "render": ("render.cli", "render clips, contact sheets and comparisons with headless Blender"),
+    "study": ("study.cli", "run the rating experiment (real or simulated participants)"),
+    "analyze": ("analysis.cli", "mixed ANOVA, Newman-Keuls, Tables 1-2 and figures"),
+    "protocol": ("protocol.main", "run the paper's protocol end to end"),
 }
 
 USAGE = "usage: toonface COMMAND [ARGS...]\n\ncommands:\n" + "\n".join(
-    f"  {name:<10}{help_}" for name, (_, help_, _) in COMMANDS.items()
+    f"  {name:<10}{help_}" for name, (_, help_) in COMMANDS.items()
 )
 
 
@@ -47,10 +47,8 @@ def main(argv: list[str] | None = None) -> int:
     if name not in COMMANDS:
         print(f"toonface: error: unknown command {name!r}\n{USAGE}", file=sys.stderr)
         return 2
-    module, _, pass_name = COMMANDS[name]
-    stage = importlib.import_module(module)
-    rest = args if pass_name else args[1:]
-    return run_cli(stage.main, rest)
+    module, _ = COMMANDS[name]
+    return run_cli(importlib.import_module(module).main, args[1:])
 
 
 def entry() -> None:

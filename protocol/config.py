@@ -15,10 +15,10 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from common.atomic import atomic_write
+from common.errors import ToonfaceError
 from data_schema.protocol import ProtocolConfig
 from protocol.tomlwrite import dumps_toml
-from stylize.atomic import atomic_write
-from stylize.errors import ToonfaceError
 
 DEFAULT_NAME = "protocol.toml"
 

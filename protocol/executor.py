@@ -14,7 +14,7 @@ import contextlib
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any, TypeVar
 
-from stylize.errors import ToonfaceError
+from common.errors import ToonfaceError
 
 T = TypeVar("T")
 

@@ -1,8 +1,9 @@
 """Content hashes of a stage's inputs and outputs.
 
 A stage is skipped when the hashes of everything it reads (files, folders,
-its part of the config, the source of the code that runs it) equal those
-recorded in its manifest, and its recorded outputs are still intact.
+its part of the config, the source of the code that runs it:
+:mod:`protocol.codehash`) equal those recorded in its manifest, and its
+recorded outputs are still intact.
 Hashes are SHA-256 over bytes; a folder hashes its files' relative paths and
 contents in sorted order, so renaming or editing any file changes it.
 """
@@ -60,31 +61,6 @@ def value_sha256(value: Any) -> str:
     """SHA-256 of a JSON-able value in canonical form (sorted keys, no spaces)."""
     text = json.dumps(value, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(text.encode()).hexdigest()
-
-
-def source_sha256(modules: Iterable[str]) -> str:
-    """SHA-256 of the Python source of the named packages or modules of this project.
-
-    A package stands for every ``.py`` file under it.  A code change in a
-    stage reruns it: results on disk always come from the code installed now.
-    """
-    import importlib.util
-
-    h = hashlib.sha256()
-    for name in sorted(set(modules)):
-        spec = importlib.util.find_spec(name)
-        if spec is None:
-            h.update(f"{name}:absent\n".encode())
-        elif spec.submodule_search_locations:
-            root = Path(next(iter(spec.submodule_search_locations)))
-            for rel in tree_files(root):
-                if rel.suffix == ".py":
-                    h.update(f"{name}/{rel.as_posix()}\0".encode())
-                    h.update(file_sha256(root / rel).encode())
-        elif spec.origin:
-            h.update(f"{name}\0".encode())
-            h.update(file_sha256(spec.origin).encode())
-    return h.hexdigest()
 
 
 def outputs_manifest(root: str | Path, ignore: Iterable[str] = ()) -> dict[str, str]:

@@ -21,21 +21,17 @@ import sys
 import time
 from pathlib import Path
 
+from common.cli import Parser, subcommands
+from common.errors import ToonfaceError
 from protocol.config import apply_quick, init_config, load_config
 from protocol.executor import open_executor, parse_executor
 from protocol.pipeline import STAGE_NAMES, preflight, stages
 from protocol.runner import RunContext, claim_out_dir, run_stages
-from stylize.errors import ToonfaceError
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # argparse's exit status 2, our one-line format
-        raise ToonfaceError(f"protocol: {message}")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="toonface protocol", description="Run the paper's protocol end to end.")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p = Parser(prog="toonface protocol", description="Run the paper's protocol end to end.")
+    sub = subcommands(p)
     pi = sub.add_parser("init", help="write the documented default config (and its data) to DIR")
     pi.add_argument("dir", type=Path)
     pi.add_argument("--force", action="store_true", help="overwrite existing files")

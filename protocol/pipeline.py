@@ -11,34 +11,22 @@ from protocol.stylize_stage import preflight as stylize_preflight
 from protocol.stylize_stage import run_stylize, stylize_inputs
 
 STAGE_NAMES: tuple[str, ...] = ("stylize", "render", "study", "analysis", "report")
-# the code each stage runs: a change in it reruns the stage (and, through its outputs, what follows)
-STYLIZE_CODE = ("stylize", "data_schema", "protocol.stylize_stage", "protocol.takes", "protocol.polish",
-                "protocol.executor")  # fmt: skip
-STUDY_CODE = ("study", "data_schema", "protocol.study_stage", "protocol.config", "protocol.tomlwrite")
-REPORT_CODE = ("protocol.report", "protocol.report_html", "protocol.report_analysis", "protocol.config")
 
 
 def stages() -> list[Stage]:
-    """stylize -> render -> study -> analysis -> report."""
+    """stylize -> render -> study -> analysis -> report (code identities: :mod:`protocol.codehash`)."""
     return [
-        Stage("stylize", run_stylize, stylize_inputs, STYLIZE_CODE),
-        Stage(
-            "render",
-            run_render,
-            render_inputs,
-            ("render", "data_schema", "protocol.render_stage", "protocol.audio"),
-        ),
-        Stage("study", run_study, study_inputs, STUDY_CODE, resumable=True),
-        Stage(
-            "analysis", run_analysis, analysis_inputs, ("analysis", "data_schema", "protocol.analysis_stage")
-        ),
-        Stage("report", run_report, report_inputs, REPORT_CODE),
+        Stage("stylize", run_stylize, stylize_inputs),
+        Stage("render", run_render, render_inputs),
+        Stage("study", run_study, study_inputs, resumable=True),
+        Stage("analysis", run_analysis, analysis_inputs),
+        Stage("report", run_report, report_inputs),
     ]
 
 
 def preflight(ctx: RunContext) -> None:
     """Every check that needs no work: files exist, channels match, audio files are there."""
-    from stylize.errors import ToonfaceError
+    from common.errors import ToonfaceError
 
     stylize_preflight(ctx)
     rig = ctx.config.render.rig

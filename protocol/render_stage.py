@@ -18,11 +18,11 @@ import os
 from pathlib import Path
 from typing import Any
 
+from common.atomic import atomic_write
+from common.errors import ToonfaceError
 from protocol.audio import make_audio
 from protocol.hashing import file_sha256
 from protocol.runner import RunContext, stage_output_hash
-from stylize.atomic import atomic_write
-from stylize.errors import ToonfaceError
 
 
 def render_inputs(ctx: RunContext) -> dict[str, Any]:

@@ -21,11 +21,11 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from common.atomic import atomic_write
 from protocol.config import config_toml
 from protocol.report_analysis import analysis_sections
 from protocol.report_html import Section, render_html, render_markdown
 from protocol.runner import STAGE_SCHEMA, RunContext, read_stage_manifest, stage_output_hash
-from stylize.atomic import atomic_write
 
 PACKAGES: tuple[str, ...] = (
     "toonface", "numpy", "scipy", "pandas", "statsmodels", "pingouin", "pandera", "pydantic",
@@ -100,7 +100,7 @@ def _simulated(ctx: RunContext, polish: dict[str, Any], audio: list[dict[str, An
     s.note(
         "The refined clips of experiment 2 were not polished by an animator (the paper: a professional "
         "animator, about 30 minutes per clip). They are stand-ins made by toonface's deterministic polish "
-        f"step (protocol/polish.py: merge crowded keys, simplify, push poses x{c.polish.exaggeration}, flat "
+        f"step (stylize/polish.py: merge crowded keys, simplify, push poses x{c.polish.exaggeration}, flat "
         f"extremes, clamp), applied to the {c.polish.choose.replace('_', ' ')} results: {refined}."
     )
     takes = ", ".join(f"{t.emotion} {t.example}: {t.file or t.generate + ' generator'}" for t in c.mocap)

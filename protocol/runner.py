@@ -23,9 +23,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from protocol.hashing import outputs_intact, outputs_manifest, source_sha256, value_sha256
-from stylize.atomic import atomic_write
-from stylize.errors import ToonfaceError
+from common.atomic import atomic_write
+from common.errors import ToonfaceError
+from protocol.codehash import code_sha256
+from protocol.hashing import outputs_intact, outputs_manifest, value_sha256
 
 STAGE_SCHEMA = "toonface.stage/1"
 RUN_SCHEMA = "toonface.run/1"
@@ -61,15 +62,14 @@ class Stage:
 
     ``inputs(ctx)`` returns a JSON-able description of everything the stage
     reads (config sections, content hashes of files); ``run(ctx, work)``
-    writes the stage's files into the folder ``work``; ``packages`` are the
-    project packages and modules whose source the stage runs (a code change
-    reruns it).
+    writes the stage's files into the folder ``work``.  The stage's code
+    identity is the source of every module its ``run`` function's module
+    reaches (:func:`protocol.codehash.code_sha256`): a code change reruns it.
     """
 
     name: str
     run: Callable[[RunContext, Path], None]
     inputs: Callable[[RunContext], Mapping[str, Any]]
-    packages: tuple[str, ...] = ()
     resumable: bool = False  # an interrupted run's partial folder is kept (same inputs) and continued
 
 
@@ -122,7 +122,7 @@ def claim_out_dir(out: Path, protocol_name: str) -> None:
 def _stage_inputs(ctx: RunContext, stage: Stage) -> dict[str, Any]:
     return {
         "inputs": dict(stage.inputs(ctx)),
-        "code": source_sha256((*stage.packages, "protocol.runner", "protocol.hashing")),
+        "code": code_sha256((stage.run.__module__, __name__)),
     }
 
 

@@ -19,9 +19,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from common.errors import ToonfaceError
 from protocol.config import write_effective_config
 from protocol.runner import RunContext, stage_output_hash
-from stylize.errors import ToonfaceError
 
 
 def study_inputs(ctx: RunContext) -> dict[str, Any]:

@@ -26,14 +26,15 @@ from typing import Any
 
 import numpy as np
 
+from common.atomic import atomic_path, atomic_write
+from common.errors import ToonfaceError
+from curves.model import Database, Take
+from curves.takes import cut, join, split_channels, unmatched_patterns
 from protocol.executor import map_ordered
 from protocol.hashing import file_sha256
-from protocol.polish import polish_take
 from protocol.runner import RunContext
-from protocol.takes import cut, join, load_take_source, split_channels, unmatched_patterns
-from stylize.atomic import atomic_path, atomic_write
-from stylize.errors import ToonfaceError
-from stylize.model import Database, Take
+from protocol.sources import load_take_source
+from stylize.polish import polish_take
 
 METHODS: tuple[str, ...] = ("distance", "sax", "hmm")
 
@@ -49,7 +50,7 @@ def load_database(files: tuple[str, ...]) -> Database:
         from stylize.examples import load_database as embedded
 
         return embedded()
-    from stylize.formats import read_take
+    from curves.formats import read_take
 
     takes = []
     for f in files:
@@ -178,7 +179,7 @@ def preflight(ctx: RunContext) -> None:
 
 
 def _write_take(take: Take, path: Path) -> None:
-    from stylize.formats import write_take
+    from curves.formats import write_take
 
     with atomic_path(path) as tmp:
         write_take(take, tmp)
@@ -277,9 +278,7 @@ def _refined(ctx: RunContext, styled: Styled, kept_of: dict[tuple[str, int], lis
         base_take = styled[(r.emotion, src_ex, method)][0]
         ref = polish_take(base_take, c.polish, keep=kept_of[(r.emotion, src_ex)])
         ref.meta.update(condition=r.condition, example=r.example, refined_from=src_id)
-        clips.add(
-            ref, r.emotion, r.condition, r.example, f"protocol.polish of {src_id}", polished_from=src_id
-        )
+        clips.add(ref, r.emotion, r.condition, r.example, f"stylize.polish of {src_id}", polished_from=src_id)
         polished.append(
             {"clip_id": clip_id(r.emotion, r.condition, r.example), "from": src_id,
              "keys_before": base_take.key_count, "keys_after": ref.key_count}
@@ -290,7 +289,7 @@ def _refined(ctx: RunContext, styled: Styled, kept_of: dict[tuple[str, int], lis
 def _figure2(work: Path, mocap: dict[tuple[str, int], Take], styled: Styled, methods: list[str],
              kept_of: dict[tuple[str, int], list[str]]) -> list[dict[str, Any]]:  # fmt: skip
     """Per mocap take, its most active stylized channels: mocap and each method (the paper's Figure 2)."""
-    from stylize.plot import plot_takes
+    from curves.plot import plot_takes
 
     figures = []
     for (emo, ex), take in sorted(mocap.items()):

@@ -22,11 +22,11 @@ import re
 import bpy
 import numpy as np
 
+from common.errors import ToonfaceError
+from curves.model import Curve, Take
 from render import keys as K
 from render.channels import ChannelMap
 from render.rig import Rig
-from stylize.errors import ToonfaceError
-from stylize.model import Curve, Take
 
 _KEYBLOCK_PATH = re.compile(r'^key_blocks\["(.+)"\]\.value$')
 _PROP_PATH = re.compile(r'^\["(.+)"\]$')

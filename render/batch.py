@@ -30,14 +30,14 @@ from typing import Any
 
 import bpy
 
+from common.atomic import atomic_path
+from common.errors import ToonfaceError
+from curves.model import Take
 from render import action as A
 from render import scene as S
 from render.encode import check_wav, encode_mp4, readable
 from render.rig import Rig, load_rig
 from render.timing import clip_frame_times
-from stylize.atomic import atomic_path
-from stylize.errors import ToonfaceError
-from stylize.model import Take
 
 PREFIX = "@@toonface "
 
@@ -90,7 +90,7 @@ def read_any_take(path: str | Path) -> Take:
         return read_blend_take(p)
     if not p.is_file():
         raise ToonfaceError("take file does not exist", path=p)
-    from stylize.formats import read_take
+    from curves.formats import read_take
 
     return read_take(p)
 
@@ -213,8 +213,8 @@ def run_export(job: dict[str, Any]) -> list[dict[str, Any]]:
 
 
 def run_import(job: dict[str, Any]) -> list[dict[str, Any]]:
-    """.blend -> take file (any format ``stylize.formats.write_take`` writes)."""
-    from stylize.formats import write_take
+    """.blend -> take file (any format ``curves.formats.write_take`` writes)."""
+    from curves.formats import write_take
 
     try:
         S.reset_scene()

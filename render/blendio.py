@@ -3,7 +3,7 @@
 :func:`export_blend` writes the take onto a rig as a layered action and
 saves the scene (fps, frame range, camera set), so the animator opens it and
 polishes in the Graph Editor; :func:`read_blend` reads the action back into a
-:class:`~stylize.model.Take` (keys the animator left alone come back
+:class:`~curves.model.Take` (keys the animator left alone come back
 exactly, edited keys at Blender's float32 precision), ready to be a
 "refined" condition.  Both run Blender in a child process.
 """
@@ -13,14 +13,14 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
+from common.errors import ToonfaceError
+from curves.model import Take
 from render.child import run_job
-from stylize.errors import ToonfaceError
-from stylize.model import Take
 
 
 def _take_file(take: Take | str | Path, tmp: Path) -> str:
     if isinstance(take, Take):
-        from stylize.formats import write_take
+        from curves.formats import write_take
 
         path = tmp / "take.json"
         write_take(take, path)
@@ -54,7 +54,7 @@ def export_blend(take: Take | str | Path, rig: str | Path, out: str | Path,
 
 def read_blend(path: str | Path, action: str | None = None) -> Take:
     """The take in ``path``'s action (toonface's, else the first with face channels)."""
-    from stylize.formats import read_take
+    from curves.formats import read_take
 
     path = Path(path).resolve()
     if not path.is_file():

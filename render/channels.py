@@ -20,12 +20,12 @@ import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
-from stylize.formats.livelink import ARKIT_SHAPES as ARKIT_BLENDSHAPES
-from stylize.formats.livelink import LIVELINK_ROTATIONS as ROTATIONS
+from curves.arkit import ARKIT_SHAPES as ARKIT_BLENDSHAPES
+from curves.arkit import LIVELINK_ROTATIONS as ROTATIONS
 
 # ARKIT_BLENDSHAPES: the 52 ARKit blendshapes, in the order of the Live Link Face CSV;
 # ROTATIONS: head and eye rotations in radians, which rigs apply to head and eyes.
-# Both come from the Live Link reader, the one place that spells them.
+# Both come from curves.arkit, the one place that spells them.
 
 #: toonface's own control: volume-preserving squash (<0) and stretch (>0) of the head.
 SQUASH_STRETCH = "squashStretch"

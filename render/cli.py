@@ -17,12 +17,13 @@ import json
 import sys
 from pathlib import Path
 
-from stylize.errors import ToonfaceError
+from common.cli import Parser, subcommands
+from common.errors import ToonfaceError
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="toonface render", description=__doc__.split("\n\n")[0])
-    sub = p.add_subparsers(dest="command", required=True)
+    p = Parser(prog="toonface render", description=__doc__.split("\n\n")[0])
+    sub = subcommands(p)
 
     c = sub.add_parser("clips", help="render every clip of a stimulus manifest to MP4")
     c.add_argument("--manifest", required=True, type=Path, help="stimulus manifest (data_schema/stimuli.py)")
@@ -147,8 +148,8 @@ def main(argv: list[str] | None = None) -> int:
         print(a.out)
         return 0
     if a.command == "import-blend":
+        from curves.formats import write_take
         from render.blendio import read_blend
-        from stylize.formats import write_take
 
         write_take(read_blend(a.blend, a.action), a.out)
         print(a.out)

@@ -21,12 +21,12 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from common.atomic import atomic_write
+from common.errors import ToonfaceError
 from data_schema.clips import ClipEntry, ClipManifest
 from data_schema.stimuli import RenderOptions, load_stimuli, resolve
 from render.child import run_job
 from render.timing import clip_frame_count
-from stylize.atomic import atomic_write
-from stylize.errors import ToonfaceError
 
 
 @dataclass(frozen=True)
@@ -71,7 +71,7 @@ def _frames_hint(take_path: Path, fps: float | None) -> int:
     if take_path.suffix.lower() == ".blend" or not take_path.is_file():
         return 0
     try:
-        from stylize.formats import read_take
+        from curves.formats import read_take
 
         return clip_frame_count(read_take(take_path), fps)
     except Exception:  # the child reports the real error for this clip

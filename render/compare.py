@@ -11,9 +11,9 @@ from __future__ import annotations
 import subprocess
 from pathlib import Path
 
+from common.atomic import atomic_path
+from common.errors import ToonfaceError
 from render.encode import _tool, probe, readable
-from stylize.atomic import atomic_path
-from stylize.errors import ToonfaceError
 
 
 def _escape(text: str) -> str:

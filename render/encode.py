@@ -15,7 +15,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from stylize.errors import ToonfaceError
+from common.errors import ToonfaceError
 
 
 def _tool(name: str) -> str:

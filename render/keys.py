@@ -1,6 +1,6 @@
 """Keys <-> Blender F-curve arrays, exactly (no resampling), without bpy.
 
-A :class:`~stylize.model.Curve` key becomes one Blender keyframe: ``co`` is
+A :class:`~curves.model.Curve` key becomes one Blender keyframe: ``co`` is
 (frame, value), the handles are the absolute positions of
 :meth:`Curve.handles` (weight = handle time-length as a fraction of the
 neighbouring interval), both handle types are ``FREE`` so Blender keeps them
@@ -25,8 +25,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stylize.errors import ToonfaceError
-from stylize.model import Curve, Key
+from common.errors import ToonfaceError
+from curves.model import Curve, Key
 
 #: Blender's enum order for ``Keyframe.interpolation`` (first three items).
 BLENDER_INTERPOLATION = ("CONSTANT", "LINEAR", "BEZIER")

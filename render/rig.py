@@ -17,9 +17,9 @@ from pathlib import Path
 import bpy
 from mathutils import Vector
 
+from common.errors import ToonfaceError
 from render import head as toon_head
 from render.channels import SQUASH_STRETCH, ChannelMap, map_channels
-from stylize.errors import ToonfaceError
 
 USER_ROOT_PROPS = ("headYaw", "headPitch", "headRoll", SQUASH_STRETCH)
 

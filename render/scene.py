@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import bpy
 from mathutils import Vector
 
-from stylize.errors import ToonfaceError
+from common.errors import ToonfaceError
 
 ENGINES = {"workbench": "BLENDER_WORKBENCH", "cycles": "CYCLES", "eevee": "BLENDER_EEVEE"}
 BACKGROUND = (0.80, 0.86, 0.93)

@@ -13,9 +13,9 @@ from pathlib import Path
 
 from PIL import Image, ImageDraw, ImageFont
 
+from common.atomic import atomic_path
+from common.errors import ToonfaceError
 from render.encode import readable
-from stylize.atomic import atomic_path
-from stylize.errors import ToonfaceError
 
 
 def _font(size: int) -> ImageFont.FreeTypeFont | ImageFont.ImageFont:

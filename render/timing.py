@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from stylize.model import Take
+from curves.model import Take
 
 
 def clip_frame_count(take: Take, clip_fps: float | None = None) -> int:

@@ -18,7 +18,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from stylize.errors import ToonfaceError
+from common.cli import Parser, subcommands
+from common.errors import ToonfaceError
+from data_schema.names import EXPERIMENTS
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -31,21 +33,16 @@ def _size(text: str) -> tuple[int, int]:
     return w, h
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # argparse errors are user errors too: one line, exit 2
-        raise ToonfaceError(f"{self.prog}: {message}")
-
-
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(
+    parser = Parser(
         prog="toonface study", description="the rating experiment (real or simulated participants)"
     )
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    sub = subcommands(parser)
 
     def common(p: argparse.ArgumentParser) -> None:
         p.add_argument("--protocol", required=True, type=Path, help="protocol TOML ([study], [simulation])")
         p.add_argument("--clips", required=True, type=Path, help="clip manifest (clips/manifest.json)")
-        p.add_argument("--experiment", choices=["unrefined", "refined"], default="unrefined")
+        p.add_argument("--experiment", choices=EXPERIMENTS, default="unrefined")
 
     p = sub.add_parser("schedule", help="write a participant's trial list as a PsychoPy conditions CSV")
     common(p)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from stylize.errors import ToonfaceError
+from common.errors import ToonfaceError
 
 
 def decode_frames(path: Path, width: int, height: int, frame_step: int = 1) -> np.ndarray:

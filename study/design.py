@@ -32,10 +32,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
+from common.atomic import atomic_write
+from common.errors import ToonfaceError
 from data_schema.clips import ClipEntry, ClipManifest
-from study.config import StudyConfig
-from stylize.atomic import atomic_write
-from stylize.errors import ToonfaceError
+from data_schema.study import StudyConfig
 
 Experiment = Literal["unrefined", "refined"]
 PARTICIPANT_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9-]*$"

@@ -29,7 +29,8 @@ from dataclasses import dataclass
 
 from psychopy import core, event, logging, visual
 
-from study.config import StudyConfig
+from common.errors import ToonfaceError
+from data_schema.study import StudyConfig
 from study.design import Schedule, Trial
 from study.player import FramePlayer, PlaybackLog
 from study.responders import ParticipantInfo, Responder, SimulatedParticipant
@@ -45,7 +46,6 @@ from study.screens import (
     RatingScreen,
 )
 from study.store import ResponseStore, software_versions
-from stylize.errors import ToonfaceError
 
 __all__ = [
     "ParticipantInfo",

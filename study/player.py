@@ -27,9 +27,9 @@ from pathlib import Path
 import numpy as np
 from psychopy import core, visual
 
+from common.errors import ToonfaceError
 from data_schema.clips import ClipEntry
 from study.clipdecode import decode_frames, extract_wav
-from stylize.errors import ToonfaceError
 
 DECODE_CACHE_BYTES = 512 * 2**20
 

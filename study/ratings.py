@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import random
 
-from study.config import RatingModel
+from data_schema.simulation import RatingModel
 
 
 def participant_intercept(model: RatingModel, seed: int, exp1_participant: str) -> float:

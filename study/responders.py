@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 from psychopy import event
 
-from study.config import RatingModel
+from data_schema.simulation import RatingModel
 from study.design import Trial
 from study.ratings import simulated_rating
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from psychopy import visual
 
-from study.config import Question
+from data_schema.study import Question
 
 SCALE_POINTS = 7
 TEXT_COLOUR = (0.9, 0.9, 0.9)

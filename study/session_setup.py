@@ -12,11 +12,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from common.errors import ToonfaceError
 from data_schema.clips import load_clip_manifest
-from study.config import StudyConfig, StudyProtocol, load_study_config
+from data_schema.study import StudyConfig, StudyProtocol
+from study.config import load_study_config
 from study.design import Experiment, Schedule, build_schedule, check_participant_id, find_clips
 from study.store import ResponseStore, response_path
-from stylize.errors import ToonfaceError
 
 SEXES = ("female", "male", "other")
 

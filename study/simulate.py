@@ -28,11 +28,13 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
+from common.errors import ToonfaceError
 from data_schema.responses import read_responses
-from study.config import RatingModel, StudyProtocol, load_rating_model, load_study_config
+from data_schema.simulation import RatingModel
+from data_schema.study import StudyProtocol
+from study.config import load_rating_model, load_study_config
 from study.design import Experiment, Schedule, check_participant_id, expected_answers, participant_rng
 from study.store import response_path
-from stylize.errors import ToonfaceError
 
 XVFB_SCREEN = "1024x768x24"
 

@@ -28,9 +28,9 @@ from pathlib import Path
 
 import pandas as pd
 
+from common.atomic import atomic_write
+from common.errors import ToonfaceError
 from data_schema.responses import RESPONSE_COLUMNS, validate_responses
-from stylize.atomic import atomic_write
-from stylize.errors import ToonfaceError
 
 VARIABLE_DESCRIPTIONS: dict[str, str] = {
     "participant": "participant id (letters, digits, dashes)",

@@ -1,8 +1,8 @@
-"""`python -m stylize ...` runs the same CLI as `toonface ...`."""
+"""``python -m stylize ...`` runs the same CLI as ``toonface stylize ...``."""
 
 import sys
 
+from common.errors import run_cli
 from stylize.cli import main
-from stylize.errors import run_cli
 
 sys.exit(run_cli(main))

@@ -3,10 +3,10 @@ the longest uncovered run.
 
 :func:`hopeful` is, per profile of a round, whether any candidate span is within the
 threshold and has an uncovered interior: ``within[k] and cs[ends[k]] == cs[starts[k]]``
-(``cs`` counts the covered edges before each sample) for some ``k`` of the profile.  The
-numpy form it replaces took the whole round's arrays through four passes and a cumulative
-sum; this stops at a profile's first eligible span.  :func:`longest_free_run` is
-``Coverage.largest_gap`` in one scan instead of five array passes.
+(``cs`` counts the covered edges before each sample) for some ``k`` of the profile; it
+stops at a profile's first eligible span.  :func:`longest_free_run` is
+``Coverage.largest_gap`` in one scan.  ``tests/test_matchers_distance.py`` checks both
+against their numpy forms (``test_coverage_finds_the_hopeful_profiles_as_the_numpy_form_did``).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Compiled loops of :func:`stylize.segmentation.curve_table`: the points of a curve's table.
 
 ``curve_table`` samples each Bezier interval uniformly in its parameter u and evaluates the
-cubic Bezier of the model (:func:`stylize.model.bezier_point`) in time and in value.  Done
+cubic Bezier of the model (:func:`curves.model.bezier_point`) in time and in value.  Done
 with numpy that is some fifty passes over the table; here it is two loops, with the same IEEE
 operations in the same order, so the same points to the bit:
 

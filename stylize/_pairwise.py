@@ -1,8 +1,9 @@
 """numpy's pairwise summation, compiled: what ``np.add.reduce`` of a contiguous float64 row adds.
 
-The compiled matcher kernels reproduce numpy's sums to the bit (so that their results equal
-the numpy code they replaced); numpy reduces a contiguous row by pairwise summation, which
-this module mirrors for rows up to ``PAIRWISE_MAX`` terms.
+The compiled matcher kernels reproduce numpy's sums to the bit, so that their results equal
+the numpy forms kept beside them as references; numpy reduces a contiguous row by pairwise
+summation, which this module mirrors for rows up to ``PAIRWISE_MAX`` terms
+(``tests/test_pairwise.py`` checks it against ``np.add.reduce``).
 
 numba's cache does not see changes in a function another file's kernel
 calls: after editing this file, delete the ``__pycache__`` of

@@ -7,7 +7,8 @@ its right part's).  A segment of at least ``2k - 1`` keys is split at the key of
 deviation from the chord joining its ends (``split="salient"``, the first such key when
 several deviate equally) or at its middle key (``"middle"``), so that both parts keep ``k``
 keys.  The deviation is ``|v[i] - (v[lo] + (v[hi] - v[lo]) * (t[i] - t[lo]) / (t[hi] - t[lo]))|``,
-the same IEEE operations as the Python and numpy forms it replaces, so the same cuts.
+the same IEEE operations as the Python form in ``tests/test_segmentation.py``
+(``test_segment_curve_cuts_where_the_python_form_did``), so the same cuts.
 """
 
 from __future__ import annotations

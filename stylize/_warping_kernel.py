@@ -6,7 +6,8 @@ slopes at its ends (:func:`stylize.warping.hermite`), and wherever the smoothed 
 strays more than ``tol`` from it, a key goes at the frame of largest deviation (the first
 of equal ones) and both halves are refined in turn, down to halves of fewer than 4
 frames.  The Hermite values are the same expressions as ``hermite``'s, left to right, so
-the same frames as the numpy loop it replaces.
+the same frames as the numpy loop of ``tests/test_warping.py``
+(``test_bridge_breakdowns_are_where_the_numpy_loop_put_them``).
 """
 
 from __future__ import annotations

@@ -1,205 +1,163 @@
-"""``toonface curves info|convert|plot`` and the door to ``toonface stylize``.
+"""``toonface stylize``: a mocap take against a database of hand-keyed curves, from the shell.
 
-``main(argv)`` takes the command word first (``["curves", "info", FILE]``),
-as :mod:`protocol.cli` passes it.  Errors a user can cause raise
-:class:`~stylize.errors.ToonfaceError`; :func:`stylize.errors.run_cli` turns
-them into one line on stderr and exit status 2, and no output file is
-written (every writer is atomic, and outputs are checked before inputs are
-read).
+Options are :class:`~stylize.params.Params` fields (same names, dashes for
+underscores) plus the reader options of :mod:`curves.options` for ``--take``.
+Every output's folder and format, and every parameter, is checked before the
+take is read; outputs are written atomically.  ``tests/test_stylize_cli.py``
+runs it.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import dataclasses
 import sys
 from pathlib import Path
-from typing import Any, NoReturn
 
-from stylize.errors import ToonfaceError
-from stylize.model import Take
+from common.atomic import atomic_write
+from common.cli import Parser
+from common.errors import ToonfaceError
+from curves.model import Database
+from curves.options import add_reader_options, read_with_options
+from data_schema.names import METHODS
+from stylize.params import Params
+from stylize.pipeline import stylize
 
-__all__ = ["main", "take_summary"]
+__all__ = ["DESCRIPTION", "build_parser", "main"]
+
+DESCRIPTION = (
+    "Stylize a dense mocap take with hand-keyed example curves (Ruhland, Prasad & McDonnell 2017): "
+    "the artist's keys, eases and timing on the performer's motion, with far fewer keys."
+)
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse that raises ToonfaceError (one line, exit 2) instead of printing usage."""
-
-    def error(self, message: str) -> NoReturn:
-        raise ToonfaceError(f"{self.prog}: {message} (see --help)")
+def _tolerance(text: str) -> float | None:
+    return None if text.lower() == "none" else float(text)
 
 
-def _reader_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--animation", help="glTF: animation name or index (default: the first)")
-    p.add_argument(
-        "--fps", type=float, help="Live Link CSV / glTF: frame rate of the keys (default: inferred)"
+def build_parser() -> argparse.ArgumentParser:
+    """The ``toonface stylize`` argument parser (options are :class:`Params` fields)."""
+    d = Params()
+    ap = Parser(
+        prog="toonface stylize",
+        description=DESCRIPTION,
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    p.add_argument(
-        "--subframes", action="store_true", help="Live Link CSV: place rows by their full timecode FF.fff"
+    ap.add_argument("--take", required=True, help="the mocap take (any readable format)")
+    add_reader_options(ap)
+    ap.add_argument(
+        "--database",
+        nargs="+",
+        metavar="FILE",
+        help="example takes (hand-keyed); default: the embedded example database",
     )
-
-
-def _read(path: str, args: argparse.Namespace) -> Take:
-    from stylize.formats import read_take
-
-    p = Path(path)
-    ext = p.suffix.lower()
-    kw: dict[str, Any] = {}
-    if args.animation is not None:
-        if ext not in (".gltf", ".glb", ".vrma"):
-            raise ToonfaceError("--animation applies to glTF files only", path=p)
-        kw["animation"] = int(args.animation) if args.animation.isdigit() else args.animation
-    if args.fps is not None:
-        if ext not in (".csv", ".gltf", ".glb", ".vrma"):
-            raise ToonfaceError("--fps applies to Live Link CSV and glTF files only", path=p)
-        kw["fps"] = args.fps
-    if args.subframes:
-        if ext != ".csv":
-            raise ToonfaceError("--subframes applies to Live Link CSV files only", path=p)
-        kw["subframes"] = True
-    return read_take(p, **kw)
-
-
-def take_summary(take: Take) -> dict[str, Any]:
-    """What ``curves info`` prints, as a dict (stable keys)."""
-    chans = []
-    for name, c in take.curves.items():
-        interp = sorted({k.interpolation for k in c.keys[:-1]}) or ["-"]
-        chans.append(
-            {
-                "channel": name,
-                "keys": len(c),
-                "interpolation": "/".join(interp),
-                "start": c.start,
-                "end": c.end,
-                "min": float(c.values.min()) if c.keys else None,
-                "max": float(c.values.max()) if c.keys else None,
-            }
-        )
-    return {
-        "format": take.meta.get("format", "?"),
-        "channels": len(take.curves),
-        "fps": take.fps,
-        "start_frame": take.start,
-        "end_frame": take.end,
-        "duration_s": take.duration,
-        "keys": take.key_count,
-        "filled_frames": take.filled_frames,
-        "rig": take.rig,
-        "per_channel": chans,
-    }
-
-
-def _info(args: argparse.Namespace) -> int:
-    take = _read(args.file, args)
-    s = take_summary(take)
-    if args.json:
-        print(json.dumps({"file": args.file, **s}, indent=1))
-        return 0
-    filled = take.meta.get("filled_at", [])
-    line = (
-        f"{args.file}: {s['format']}, {s['channels']} channels at {s['fps']:g} fps, "
-        f"frames {s['start_frame']:g}-{s['end_frame']:g} ({s['duration_s']:.3f} s), {s['keys']} keys, "
-        f"{s['filled_frames']} filled frame{'s' if s['filled_frames'] != 1 else ''}"
+    ap.add_argument("--method", choices=METHODS, default="distance")
+    ap.add_argument("--out", required=True, help="the stylized take (format by extension)")
+    ap.add_argument("--report", help="write the report JSON here")
+    ap.add_argument("--plot", help="write a before/after PNG here")
+    ap.add_argument(
+        "--couple",
+        action="append",
+        default=[],
+        metavar="A,B[,C]",
+        help='channels that share key times (repeatable), or "auto" for left/right pairs',
     )
-    if filled:
-        line += f" (at {', '.join(str(f) for f in filled[:8])}{' ...' if len(filled) > 8 else ''})"
-    print(line)
-    if "animations" in take.meta and len(take.meta["animations"]) > 1:
-        print(f"animation {take.meta['animation']!r} of {len(take.meta['animations'])}: "
-              f"{', '.join(take.meta['animations'])}")  # fmt: skip
-    width = max([len("channel"), *(len(c["channel"]) for c in s["per_channel"])])
-    print(
-        f"{'channel':<{width}}  {'keys':>6}  {'interpolation':<22}  {'start':>8}  {'end':>8}  "
-        f"{'min':>10}  {'max':>10}"
+    ap.add_argument("--jobs", "-j", type=int, default=1, help="stylize channels in this many processes")
+    g = ap.add_argument_group("matching")
+    g.add_argument("-k", type=int, default=d.k, help="minimum keys per example segment")
+    g.add_argument("--split", choices=("salient", "middle"), default=d.split)
+    g.add_argument("--scales", type=float, nargs="+", default=list(d.scales), help="Keogh ScalingFactors")
+    g.add_argument("--threshold", type=float, help="acceptance threshold (default: per method)")
+    g.add_argument("--search", choices=("best", "first"), default=d.search)
+    g.add_argument("--amplitude", choices=("keep", "fit"), help="default: keep (distance), fit (sax, hmm)")
+    g.add_argument(
+        "--gap-tolerance",
+        type=_tolerance,
+        default=d.gap_tolerance,
+        help="fraction of range a gap bridge may stray before a key is added, or none",
     )
-    for c in s["per_channel"]:
-        lo = "-" if c["min"] is None else f"{c['min']:.4g}"
-        hi = "-" if c["max"] is None else f"{c['max']:.4g}"
-        print(
-            f"{c['channel']:<{width}}  {c['keys']:>6}  {c['interpolation']:<22}  {c['start']:>8.4g}  "
-            f"{c['end']:>8.4g}  {lo:>10}  {hi:>10}"
-        )
-    return 0
-
-
-def _check_output(path: str, allowed: tuple[str, ...], what: str) -> Path:
-    p = Path(path)
-    if p.suffix.lower() not in allowed:
-        raise ToonfaceError(
-            f"cannot write {what} {p.suffix or '(no extension)'!r}; use {', '.join(allowed)}", path=p
-        )
-    folder = p.parent if str(p.parent) else Path(".")
-    if not folder.is_dir():
-        raise ToonfaceError("output folder does not exist", path=folder)
-    return p
-
-
-def _convert(args: argparse.Namespace) -> int:
-    from stylize.formats import WRITE_EXTENSIONS, write_take
-
-    out = _check_output(args.out, WRITE_EXTENSIONS, "curve format")
-    take = _read(args.input, args)
-    write_take(take, out)
-    print(f"{args.input} -> {out}: {len(take.curves)} channels, {take.key_count} keys at {take.fps:g} fps")
-    return 0
-
-
-def _plot(args: argparse.Namespace) -> int:
-    from stylize.plot import FORMATS, plot_takes
-
-    out = _check_output(args.out, FORMATS, "plot format")
-    takes: dict[str, Take] = {}
-    for f in args.files:
-        name = Path(f).stem
-        while name in takes:
-            name += "'"
-        takes[name] = _read(f, args)
-    chans = [c.strip() for c in args.channels.split(",") if c.strip()] if args.channels else None
-    plot_takes(takes, out, channels=chans, title=args.title, max_channels=args.max_channels)
-    print(f"{out}: {', '.join(takes)}")
-    return 0
-
-
-def _curves_parser() -> _Parser:
-    p = _Parser(prog="toonface curves", description="Inspect, convert and plot curve files.")
-    sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
-    info = sub.add_parser("info", help="channels, key counts, fps, duration, filled frames")
-    info.add_argument("file")
-    info.add_argument("--json", action="store_true", help="print the summary as JSON")
-    _reader_options(info)
-    conv = sub.add_parser("convert", help="convert between formats (by extension)")
-    conv.add_argument("input")
-    conv.add_argument("out")
-    _reader_options(conv)
-    plot = sub.add_parser("plot", help="plot curves with their keys and handles (PNG/SVG/PDF)")
-    plot.add_argument("files", nargs="+", help="one or more curve files, overlaid")
-    plot.add_argument("--out", required=True)
-    plot.add_argument("--channels", help="comma-separated channel names")
-    plot.add_argument("--title")
-    plot.add_argument("--max-channels", type=int, default=8)
-    _reader_options(plot)
-    return p
+    g.add_argument(
+        "--bounds",
+        type=lambda x: None if x.lower() == "none" else x,
+        default=d.bounds,
+        choices=("auto", None),
+        help="auto: keep blendshape keys within [0, 1]; none",
+    )
+    g.add_argument(
+        "--reject",
+        type=_tolerance,
+        default=d.reject,
+        help="drop matches straying more than this fraction of the range (RMS), or none",
+    )
+    g.add_argument(
+        "--overshoot",
+        type=_tolerance,
+        default=d.overshoot,
+        help="shorten handles overshooting by more than this fraction of the range, or none",
+    )
+    g.add_argument(
+        "--min-range",
+        type=float,
+        default=d.min_range,
+        help="channels moving less than this (channel units) are bridged, not matched",
+    )
+    g.add_argument("--smooth-frames", type=int, default=d.smooth_frames)
+    g.add_argument("--emotion", help="use only examples of this emotion")
+    g.add_argument("--any-channel", action="store_true", help="match every example curve on every channel")
+    g.add_argument("--skip-short", action="store_true", help="skip example curves with fewer than k keys")
+    g.add_argument("--offset", choices=("mean", "start", "none"), default=d.offset, help="distance only")
+    g.add_argument("--alphabet", type=int, default=d.alphabet, help="SAX alphabet size (3..10)")
+    g.add_argument("--paa", "-w", type=int, default=d.paa, help="SAX PAA segments w")
+    g.add_argument("--band", type=int, default=d.band, help="HMM: largest jump per node")
+    g.add_argument("--hmm-step", type=int, default=d.hmm_step, help="HMM: motion frames per node")
+    g.add_argument("--feature-frames", type=float, default=d.feature_frames, help="HMM: h in phi")
+    g.add_argument("--lam", type=float, help="HMM: lambda (default: the paper's length ratio)")
+    return ap
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``toonface curves ...`` / ``toonface stylize ...``; ``argv[0]`` is the command word."""
-    args = list(sys.argv[1:] if argv is None else argv)
-    if not args or args[0] not in ("curves", "stylize"):
-        raise ToonfaceError("usage: toonface curves info|convert|plot ... | toonface stylize ...")
-    if args[0] == "stylize":
-        try:
-            from stylize import pipeline
-        except ModuleNotFoundError as exc:
-            if exc.name != "stylize.pipeline":
-                raise
-            raise ToonfaceError("stylize is not available yet") from None
-        return int(pipeline.main_stylize(args[1:]) or 0)
-    ns = _curves_parser().parse_args(args[1:])
-    try:
-        return {"info": _info, "convert": _convert, "plot": _plot}[ns.cmd](ns)
-    except BrokenPipeError:  # `toonface curves info ... | head`
-        import os
+    """``toonface stylize ...`` (``argv`` after the word ``stylize``)."""
+    from curves.formats import WRITE_EXTENSIONS, read_take, write_take
+    from stylize import examples
 
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
+    args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
+    outs = [Path(args.out)] + [Path(x) for x in (args.report, args.plot) if x]
+    for o in outs:
+        if not (o.parent if str(o.parent) else Path(".")).is_dir():
+            raise ToonfaceError("output folder does not exist", path=o.parent)
+    if Path(args.out).suffix.lower() not in WRITE_EXTENSIONS:
+        raise ToonfaceError(f"cannot write this format (use {', '.join(WRITE_EXTENSIONS)})", path=args.out)
+    if args.plot and Path(args.plot).suffix.lower() != ".png":
+        raise ToonfaceError("--plot writes a PNG", path=args.plot)
+    params = {f.name: getattr(args, f.name) for f in dataclasses.fields(Params) if hasattr(args, f.name)}
+    params["couple"] = tuple(args.couple)
+    params["scales"] = tuple(args.scales)
+    Params(**params).validate()  # before reading anything
+    take = read_with_options(args.take, args)
+    if args.database:
+        database = Database([read_take(f) for f in args.database])
+        names = list(args.database)
+    else:
+        database = examples.load_database()
+        names = [examples.NAME]
+    out, report = stylize(
+        take, database, args.method, take_name=args.take, database_names=names, jobs=args.jobs, **params
+    )
+    write_take(out, args.out)
+    if args.report:
+        with atomic_write(args.report) as fh:
+            fh.write(report.to_json())
+    if args.plot:
+        from curves.plot import plot_takes
+
+        plot_takes(
+            {"mocap": take, args.method: out},
+            args.plot,
+            title=f"{Path(args.take).name}: {args.method}, {report.total.reduction:.0%} fewer keys",
+        )
+    t = report.total
+    print(
+        f"{args.method}: {t.keys_in} -> {t.keys_out} keys ({t.reduction:.1%} fewer), rms {t.rms:.4g}, "
+        f"max dev {t.max_dev:.4g}, {t.matches} matches, {t.seconds:.2f} s -> {args.out}"
+    )
+    return 0

@@ -15,8 +15,8 @@ from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from stylize.errors import ToonfaceError
-from stylize.model import NONWEIGHTED, Curve, Key
+from common.errors import ToonfaceError
+from curves.model import NONWEIGHTED, Curve, Key
 
 AUTO = "auto"
 

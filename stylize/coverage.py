@@ -28,9 +28,9 @@ from typing import Literal
 
 import numpy as np
 
+from common.errors import ToonfaceError
 from stylize._coverage_kernel import hopeful, longest_free_run
-from stylize.errors import ToonfaceError
-from stylize.matchers import Match, Profile
+from stylize.queries import Match, Profile
 
 Search = Literal["best", "first"]
 

@@ -1,9 +1,8 @@
-"""The parameters of a stylization run and the ``toonface stylize`` argument parser.
+"""The parameters of a stylization run, each default written once.
 
 :class:`Params` holds every parameter of :func:`stylize.pipeline.stylize`
-(with its range checks and per-method defaults); :func:`build_parser` turns
-the same fields into the CLI's options.  Both are importable from
-:mod:`stylize.pipeline` too.
+with its range checks and per-method defaults; the matchers take their
+defaults from it and :mod:`stylize.cli` turns its fields into options.
 
 Thresholds (``threshold``; None picks the method's default)
     distance: RMS deviation per frame / channel range (default 0.06);
@@ -14,20 +13,14 @@ Thresholds (``threshold``; None picks the method's default)
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any, NoReturn
+from typing import Any
 
 import numpy as np
 
-from stylize.errors import ToonfaceError
+from common.errors import ToonfaceError
 
-METHODS = ("distance", "sax", "hmm")
-DESCRIPTION = (
-    "Stylize a dense mocap take with hand-keyed example curves (Ruhland, Prasad & McDonnell 2017): "
-    "the artist's keys, eases and timing on the performer's motion, with far fewer keys."
-)
 DEFAULT_THRESHOLD = {"distance": 0.06, "sax": 0.45, "hmm": 0.12}
 DEFAULT_AMPLITUDE = {"distance": "keep", "sax": "fit", "hmm": "fit"}
 
@@ -149,91 +142,3 @@ class Params:
         d["couple"] = list(self.couple)
         d["gain_limits"] = list(self.gain_limits)
         return d
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:  # one line, exit 2, through run_cli
-        raise ToonfaceError(f"stylize: {message}")
-
-
-def _tolerance(text: str) -> float | None:
-    return None if text.lower() == "none" else float(text)
-
-
-def build_parser() -> argparse.ArgumentParser:
-    """The ``toonface stylize`` argument parser (options are :class:`Params` fields)."""
-    d = Params()
-    ap = _Parser(
-        prog="toonface stylize",
-        description=DESCRIPTION,
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-    )
-    ap.add_argument("--take", required=True, help="the mocap take (any readable format)")
-    ap.add_argument(
-        "--database",
-        nargs="+",
-        metavar="FILE",
-        help="example takes (hand-keyed); default: the embedded example database",
-    )
-    ap.add_argument("--method", choices=METHODS, default="distance")
-    ap.add_argument("--out", required=True, help="the stylized take (format by extension)")
-    ap.add_argument("--report", help="write the report JSON here")
-    ap.add_argument("--plot", help="write a before/after PNG here")
-    ap.add_argument(
-        "--couple",
-        action="append",
-        default=[],
-        metavar="A,B[,C]",
-        help='channels that share key times (repeatable), or "auto" for left/right pairs',
-    )
-    ap.add_argument("--jobs", "-j", type=int, default=1, help="stylize channels in this many processes")
-    g = ap.add_argument_group("matching")
-    g.add_argument("-k", type=int, default=d.k, help="minimum keys per example segment")
-    g.add_argument("--split", choices=("salient", "middle"), default=d.split)
-    g.add_argument("--scales", type=float, nargs="+", default=list(d.scales), help="Keogh ScalingFactors")
-    g.add_argument("--threshold", type=float, help="acceptance threshold (default: per method)")
-    g.add_argument("--search", choices=("best", "first"), default=d.search)
-    g.add_argument("--amplitude", choices=("keep", "fit"), help="default: keep (distance), fit (sax, hmm)")
-    g.add_argument(
-        "--gap-tolerance",
-        type=_tolerance,
-        default=d.gap_tolerance,
-        help="fraction of range a gap bridge may stray before a key is added, or none",
-    )
-    g.add_argument(
-        "--bounds",
-        type=lambda x: None if x.lower() == "none" else x,
-        default=d.bounds,
-        choices=("auto", None),
-        help="auto: keep blendshape keys within [0, 1]; none",
-    )
-    g.add_argument(
-        "--reject",
-        type=_tolerance,
-        default=d.reject,
-        help="drop matches straying more than this fraction of the range (RMS), or none",
-    )
-    g.add_argument(
-        "--overshoot",
-        type=_tolerance,
-        default=d.overshoot,
-        help="shorten handles overshooting by more than this fraction of the range, or none",
-    )
-    g.add_argument(
-        "--min-range",
-        type=float,
-        default=d.min_range,
-        help="channels moving less than this (channel units) are bridged, not matched",
-    )
-    g.add_argument("--smooth-frames", type=int, default=d.smooth_frames)
-    g.add_argument("--emotion", help="use only examples of this emotion")
-    g.add_argument("--any-channel", action="store_true", help="match every example curve on every channel")
-    g.add_argument("--skip-short", action="store_true", help="skip example curves with fewer than k keys")
-    g.add_argument("--offset", choices=("mean", "start", "none"), default=d.offset, help="distance only")
-    g.add_argument("--alphabet", type=int, default=d.alphabet, help="SAX alphabet size (3..10)")
-    g.add_argument("--paa", "-w", type=int, default=d.paa, help="SAX PAA segments w")
-    g.add_argument("--band", type=int, default=d.band, help="HMM: largest jump per node")
-    g.add_argument("--hmm-step", type=int, default=d.hmm_step, help="HMM: motion frames per node")
-    g.add_argument("--feature-frames", type=float, default=d.feature_frames, help="HMM: h in phi")
-    g.add_argument("--lam", type=float, help="HMM: lambda (default: the paper's length ratio)")
-    return ap

@@ -26,10 +26,10 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from common.errors import ToonfaceError
+from curves.model import INTERPOLATIONS, Curve, Database, Key
 from stylize._curve_table_kernel import table_parameters, table_points
 from stylize._segmentation_kernel import split_tree
-from stylize.errors import ToonfaceError
-from stylize.model import INTERPOLATIONS, Curve, Database, Key
 
 Split = Literal["salient", "middle"]
 
@@ -149,8 +149,7 @@ def curve_table(curve: Curve, per_frame: float) -> tuple[NDArray[np.float64], ND
     Blender 5 does); where x(u) folds back only the first crossing of each
     time is kept, which is the value Blender takes.  Linear intervals need
     their ends only and constant ones a step.  x is strictly increasing.
-    The points come from compiled loops (:mod:`stylize._curve_table_kernel`)
-    with :func:`~stylize.model.bezier_point`'s arithmetic, to the bit.
+    The points come from compiled loops (:mod:`stylize._curve_table_kernel`).
     """
     kt, kv = curve.times, curve.values
     n = len(curve)

@@ -56,10 +56,11 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import NDArray
 
+from common.errors import ToonfaceError
+from curves.model import NONWEIGHTED, Curve, Key
 from stylize._warping_kernel import breakdown_frames
-from stylize.errors import ToonfaceError
-from stylize.matchers import Match, MotionCurve
-from stylize.model import NONWEIGHTED, Curve, Key
+from stylize.motion import MotionCurve
+from stylize.queries import Match
 from stylize.segmentation import curve_table
 
 

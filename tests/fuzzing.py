@@ -10,8 +10,8 @@ from pathlib import Path
 
 from hypothesis import strategies as st
 
-from stylize.errors import ToonfaceError
-from stylize.formats import read_take
+from common.errors import ToonfaceError
+from curves.formats import read_take
 
 CUT = st.integers(min_value=0, max_value=20000)
 JUNK = st.binary(max_size=12)

@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 
 from analysis import AnalysisWarning, mixed_anova
-from stylize.errors import ToonfaceError
+from common.errors import ToonfaceError
 from tests.naive.anova import naive_split_plot
 
 R_DIR = Path(__file__).resolve().parent / "r"

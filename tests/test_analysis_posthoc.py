@@ -11,7 +11,7 @@ import pytest
 from scipy import stats
 
 from analysis import compare_means, newman_keuls, studentized_range_isf, studentized_range_sf
-from analysis.simulate import simulate_responses
+from tests.fixed_means import simulate_responses
 from tests.naive.newman_keuls import naive_newman_keuls
 
 R_DIR = Path(__file__).resolve().parent / "r"

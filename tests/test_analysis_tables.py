@@ -13,10 +13,10 @@ from matplotlib.image import imread
 
 from analysis.cli import main
 from analysis.figures import keyframe_counts, keyframe_figure, rating_figures
-from analysis.simulate import simulate_responses
 from analysis.tables import format_f_test, make_tables
+from common.errors import ToonfaceError, run_cli
 from data_schema.analysis import AnovaDocument, PosthocDocument, schemas
-from stylize.errors import ToonfaceError, run_cli
+from tests.fixed_means import simulate_responses
 
 
 def _psych_ds(df: pd.DataFrame, folder: Path) -> Path:
@@ -325,8 +325,8 @@ def test_sex_effects_say_who_rated_higher():
 
 
 def test_too_few_participants_for_mauchly_give_null_not_a_crash(tmp_path):
-    from analysis.simulate import simulate_responses
     from analysis.tables import make_tables
+    from tests.fixed_means import simulate_responses
 
     # 4 participants, 7 animation types: Mauchly's test is undefined, the tables still come out
     simulate_responses(n_female=2, n_male=2, seed=3, refined=4).to_csv(tmp_path / "r.csv", index=False)

@@ -17,7 +17,7 @@ import sys
 import numpy as np
 import pytest
 
-from stylize.model import Curve, Key
+from curves.model import Curve, Key
 
 pytestmark = pytest.mark.blender
 

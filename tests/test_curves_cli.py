@@ -8,16 +8,15 @@ import sys
 
 import pytest
 
-from stylize.cli import main
-from stylize.errors import run_cli
-from stylize.formats import read_take
+from curves.formats import read_take
+from protocol.cli import main as toonface
 from tests.test_model import rich_take
 
 TAKE = "livelinkface-jmtechart/MySlate_3_Jason_Millers_iPhone.csv"
 
 
 def run(argv, capsys):
-    code = run_cli(main, argv)
+    code = toonface(argv)
     out, err = capsys.readouterr()
     return code, out, err
 
@@ -45,7 +44,7 @@ def test_info_on_every_noto_file(external, capsys):
 @pytest.mark.parametrize("ext", ["json", "anim", "glb", "gltf"])
 def test_convert_round_trips(tmp_path, capsys, ext):
     src = tmp_path / "src.json"
-    from stylize.formats import write_take
+    from curves.formats import write_take
 
     take = rich_take()
     write_take(take, src)
@@ -62,7 +61,7 @@ def test_convert_round_trips(tmp_path, capsys, ext):
 
 def test_plot_writes_png_and_svg(tmp_path, capsys, external):
     src = tmp_path / "a.json"
-    from stylize.formats import write_take
+    from curves.formats import write_take
 
     write_take(rich_take(), src)
     for ext in ("png", "svg"):
@@ -89,7 +88,7 @@ def test_plot_writes_png_and_svg(tmp_path, capsys, external):
     ],
 )
 def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, argv, what):
-    from stylize.formats import write_take
+    from curves.formats import write_take
 
     (tmp_path / "bad.csv").write_text("Timecode,BlendShapeCount\n00:00:00:01.000\n")
     write_take(rich_take(), tmp_path / "good.json")
@@ -102,19 +101,16 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, ar
 
 def test_console_script_exit_status(tmp_path):
     r = subprocess.run(
-        [sys.executable, "-m", "stylize", "curves", "info", str(tmp_path / "none.anim")],
+        [sys.executable, "-m", "curves", "info", str(tmp_path / "none.anim")],
         capture_output=True, text=True, timeout=60,
     )  # fmt: skip
     assert r.returncode == 2 and r.stderr.strip().endswith("file not found") and r.stderr.count("\n") == 1
 
 
-def test_stylize_is_handed_to_the_pipeline(monkeypatch, capsys):
-    import types
+def test_stylize_is_handed_to_its_cli(monkeypatch, capsys):
+    import stylize.cli
 
     seen = []
-    fake = types.ModuleType("stylize.pipeline")
-    fake.main_stylize = lambda argv: seen.append(argv) or 0
-    monkeypatch.setitem(sys.modules, "stylize.pipeline", fake)
-    monkeypatch.setattr("stylize.pipeline", fake, raising=False)
+    monkeypatch.setattr(stylize.cli, "main", lambda argv: seen.append(argv) or 0)
     assert run(["stylize", "--take", "t.csv", "--out", "o.json"], capsys)[0] == 0
     assert seen == [["--take", "t.csv", "--out", "o.json"]]

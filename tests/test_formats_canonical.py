@@ -8,10 +8,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from common.errors import ToonfaceError
+from curves.formats import read_take, write_take
+from curves.formats.canonical import read_canonical, take_to_json
 from data_schema.take import SCHEMA_PATH, take_json_schema
-from stylize.errors import ToonfaceError
-from stylize.formats import read_take, write_take
-from stylize.formats.canonical import read_canonical, take_to_json
 from tests.test_model import rich_take
 
 

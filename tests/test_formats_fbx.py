@@ -7,8 +7,8 @@ import re
 import pytest
 from hypothesis import HealthCheck, given, settings
 
-from stylize.errors import ToonfaceError
-from stylize.formats import read_take
+from common.errors import ToonfaceError
+from curves.formats import read_take
 from tests.fuzzing import AT, CUT, JUNK, read_damaged
 
 UFBX = "ufbx-maya-curves"

@@ -10,10 +10,10 @@ import pygltflib
 import pytest
 from hypothesis import HealthCheck, given, settings
 
-from stylize.errors import ToonfaceError
-from stylize.formats import read_take, write_take
-from stylize.formats.gltf import hermite_to_keys, keys_to_hermite, read_gltf
-from stylize.model import Curve, Key, Take
+from common.errors import ToonfaceError
+from curves.formats import read_take, write_take
+from curves.formats.gltf import hermite_to_keys, keys_to_hermite, read_gltf
+from curves.model import Curve, Key, Take
 from tests.fuzzing import AT, CUT, JUNK, read_damaged
 from tests.test_model import rich_take
 

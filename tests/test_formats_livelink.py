@@ -11,9 +11,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from stylize.errors import ToonfaceError
-from stylize.formats import read_take
-from stylize.formats.livelink import ARKIT_SHAPES, LIVELINK_ROTATIONS, read_livelink
+from common.errors import ToonfaceError
+from curves.arkit import ARKIT_SHAPES, LIVELINK_ROTATIONS
+from curves.formats import read_take
+from curves.formats.livelink import read_livelink
 
 TAKE = "livelinkface-jmtechart/MySlate_3_Jason_Millers_iPhone.csv"
 HEADER = ["Timecode", "BlendShapeCount"] + [n[0].upper() + n[1:] for n in ARKIT_SHAPES + LIVELINK_ROTATIONS]

@@ -9,9 +9,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from stylize.errors import ToonfaceError
-from stylize.formats import read_take
-from stylize.formats.lottie import read_lottie
+from common.errors import ToonfaceError
+from curves.formats import read_take
+from curves.formats.lottie import read_lottie
 
 NOTO = "noto-emoji-lottie"
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 
-from stylize.errors import ToonfaceError
-from stylize.formats import read_take, write_take
+from common.errors import ToonfaceError
+from curves.formats import read_take, write_take
 from tests.fuzzing import AT, CUT, JUNK, read_damaged
 from tests.test_model import rich_take
 

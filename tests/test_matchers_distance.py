@@ -7,9 +7,11 @@ import itertools
 import numpy as np
 import pytest
 
+from curves.model import Curve, Key
 from stylize.coverage import cover
-from stylize.matchers import MotionCurve, Query, distance
-from stylize.model import Curve, Key
+from stylize.matchers import distance
+from stylize.motion import MotionCurve
+from stylize.queries import Query
 from stylize.segmentation import ExampleSegment
 from tests.naive import sse as naive
 
@@ -63,7 +65,7 @@ def test_cover_is_longest_first_and_never_overlaps():
 
 
 def test_motion_curve_without_curvature_keeps_values_and_slopes():
-    from stylize.matchers import motion_curve
+    from stylize.motion import motion_curve
 
     rng = np.random.default_rng(3)
     curve = Curve.from_samples("jawOpen", np.cumsum(rng.normal(0, 0.01, 200)) + 0.5)
@@ -77,8 +79,8 @@ def test_motion_curve_without_curvature_keeps_values_and_slopes():
 def test_motion_curves_smoothed_together_equal_each_filtered_alone():
     from scipy.signal import savgol_filter
 
-    from stylize.errors import ToonfaceError
-    from stylize.matchers import motion_curves
+    from common.errors import ToonfaceError
+    from stylize.motion import motion_curves
 
     rng = np.random.default_rng(8)
     lengths = [200, 200, 57, 200, 6, 57, 9, 31, 31]  # equal lengths are stacked; 6 is too short
@@ -144,9 +146,9 @@ def test_kernel_profiles_equal_the_numpy_form_to_the_bit(offset):
 
 
 def test_queries_are_every_new_span_of_every_segment_read_from_its_table():
+    from curves.model import Database
     from stylize.examples import keyed_take
-    from stylize.matchers import TABLE_STEP, make_queries
-    from stylize.model import Database
+    from stylize.queries import TABLE_STEP, make_queries
     from stylize.segmentation import curve_table, segment_dictionary
 
     db = Database([keyed_take("anger", 3, 20), keyed_take("happiness", 2, 12)])
@@ -176,7 +178,7 @@ def test_queries_are_every_new_span_of_every_segment_read_from_its_table():
 
 
 def test_read_table_is_np_interp():
-    from stylize.matchers._query_kernel import read_table
+    from stylize._query_kernel import read_table
 
     rng = np.random.default_rng(29)
     for _ in range(200):
@@ -225,7 +227,7 @@ def test_spans_over_covered_edges_are_inf_and_the_rest_unchanged():
 
 def test_coverage_finds_the_hopeful_profiles_as_the_numpy_form_did():
     from stylize.coverage import Coverage
-    from stylize.matchers import Profile
+    from stylize.queries import Profile
 
     rng = np.random.default_rng(43)
     for _ in range(100):
@@ -276,7 +278,7 @@ def _naive_offer(n, used, groups, threshold, search):
 @pytest.mark.parametrize("search", ["best", "first"])
 def test_offer_accepts_what_the_greedy_rule_accepts(search):
     from stylize.coverage import Coverage
-    from stylize.matchers import Profile
+    from stylize.queries import Profile
 
     rng = np.random.default_rng(47)
     for _ in range(80):

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from stylize.errors import ToonfaceError
+from common.errors import ToonfaceError
 from stylize.matchers import sax
 from tests.naive import sax as naive
 from tests.test_matchers_distance import _motion, _query

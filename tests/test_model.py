@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stylize.errors import ToonfaceError
-from stylize.model import NONWEIGHTED, Curve, Key, Take
+from common.errors import ToonfaceError
+from curves.model import NONWEIGHTED, Curve, Key, Take
 
 
 def rich_curve(name: str = "jawOpen") -> Curve:
@@ -132,7 +132,7 @@ def test_slope_is_the_derivative_of_evaluate():
 
 def _numpy_solve(x, t):
     """solve_bezier_u's numpy form before its compiled bisection step (one Bezier per time)."""
-    from stylize.model import bezier_derivative, bezier_point
+    from curves.model import bezier_derivative, bezier_point
 
     grid = np.linspace(0.0, 1.0, 33)
     xg = bezier_point(x[:, :, None], grid[None, :])
@@ -153,7 +153,7 @@ def _numpy_solve(x, t):
 
 
 def test_bezier_solve_equals_its_numpy_form_to_the_bit():
-    from stylize.model import solve_bezier_u
+    from curves.model import solve_bezier_u
 
     rng = np.random.default_rng(53)
     for _ in range(60):

@@ -10,10 +10,10 @@ import wave
 import numpy as np
 import pytest
 
+from common.errors import ToonfaceError
 from data_schema.protocol import AudioConfig
 from protocol import audio as audio_mod
 from protocol.audio import make_audio
-from stylize.errors import ToonfaceError
 
 SENTENCES = {"anger": "I told you never to touch my things!", "happiness": "We won the trip to the seaside!"}
 

@@ -10,11 +10,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydantic import BaseModel
 
+from common.errors import ToonfaceError
 from data_schema.protocol import SCHEMA_FILE, ProtocolConfig, schema_json
 from protocol.cli import main as toonface
 from protocol.config import apply_quick, default_dir, init_config, load_config
 from protocol.tomlwrite import dumps_toml
-from stylize.errors import ToonfaceError
 
 
 def _models(model: type[BaseModel], seen: set[type] | None = None) -> list[type[BaseModel]]:

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from curves.takes import cut, join, retime, split_channels
 from protocol.config import default_dir, load_config
-from protocol.takes import cut, join, load_take_source, retime, split_channels
+from protocol.sources import load_take_source
 
 
 def test_the_real_take_is_shipped_byte_for_byte_with_its_mit_credit(external):
@@ -44,7 +45,7 @@ def test_artist_and_mocap_seeds_are_held_out_of_the_database():
 
 
 def test_cut_keeps_dense_curves_exact():
-    from stylize.model import Curve, Take
+    from curves.model import Curve, Take
 
     rng = np.random.default_rng(0)
     c = Curve.from_samples("jawOpen", rng.uniform(0, 1, 200))
@@ -56,7 +57,7 @@ def test_cut_keeps_dense_curves_exact():
 
 
 def test_retime_and_join_keep_the_mocap_curve_at_the_new_rate():
-    from stylize.model import Curve, Take
+    from curves.model import Curve, Take
 
     mocap = Take({"jawOpen": Curve.from_samples("jawOpen", np.sin(np.arange(121) / 7))}, fps=60)
     styled = Take({"browDownLeft": Curve.from_samples("browDownLeft", np.zeros(61))}, fps=30)

@@ -101,7 +101,7 @@ def test_quick_run_keeps_every_condition_and_renders_every_clip(quick_run):
 
 
 def test_mouth_and_jaw_come_from_mocap_in_every_clip(quick_run):
-    from stylize.formats import read_take
+    from curves.formats import read_take
 
     out, *_ = quick_run
     index = json.loads((out / "stylize" / "takes.json").read_text())

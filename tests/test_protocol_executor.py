@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
+from common.errors import ToonfaceError
 from protocol.executor import InlineExecutor, map_ordered, open_executor, parse_executor
-from stylize.errors import ToonfaceError
 
 
 def _square(x: int) -> int:
@@ -50,9 +50,9 @@ def test_unreachable_scheduler_is_a_project_error():
 @pytest.mark.slow
 def test_dask_cluster_gives_the_same_stylized_takes_as_local(tmp_path):
     distributed = pytest.importorskip("distributed")
+    from curves.formats import write_take
     from protocol.stylize_stage import stylize_job
     from stylize.examples.generator import keyed_take, performance_take
-    from stylize.formats import write_take
 
     channels = ["browDownLeft", "noseSneerLeft", "headPitch"]
     db_files = []

@@ -12,6 +12,7 @@ from types import SimpleNamespace
 
 import pytest
 
+from common.errors import ToonfaceError
 from protocol.hashing import path_sha256
 from protocol.runner import (
     RunContext,
@@ -21,7 +22,6 @@ from protocol.runner import (
     run_stages,
     stage_output_hash,
 )
-from stylize.errors import ToonfaceError
 
 
 def _ctx(tmp_path: Path, source: Path) -> RunContext:

@@ -41,7 +41,7 @@ POSES = ["neutral", "jawOpen", "eyeBlinkLeft", "eyeBlinkRight", "browDownLeft", 
 
 def _pose_take(fps: float = 24.0):
     """One pose per frame: constant keys, so frame k shows exactly POSES[k]."""
-    from stylize.model import Curve, Key, Take
+    from curves.model import Curve, Key, Take
 
     curves = {}
     for ch in ("jawOpen", "eyeBlinkLeft", "eyeBlinkRight", "browDownLeft", "mouthSmileLeft", "headYaw",
@@ -53,7 +53,7 @@ def _pose_take(fps: float = 24.0):
 
 
 def _two_frame_take(channel_values: dict[str, float], fps: float = 24.0):
-    from stylize.model import Curve, Key, Take
+    from curves.model import Curve, Key, Take
 
     return Take({c: Curve(c, [Key(0.0, 0.0, "constant"), Key(1.0, v, "constant")])
                  for c, v in channel_values.items()}, fps=fps)  # fmt: skip
@@ -61,8 +61,8 @@ def _two_frame_take(channel_values: dict[str, float], fps: float = 24.0):
 
 @pytest.fixture(scope="module")
 def rendered(tmp_path_factory: pytest.TempPathFactory, external: Path) -> dict:
+    from curves.formats import read_take, write_take
     from render.clips import render_clips
-    from stylize.formats import read_take, write_take
 
     d = tmp_path_factory.mktemp("render")
     write_take(_pose_take(), d / "poses.json")
@@ -246,10 +246,10 @@ def test_cli_exits_2_naming_the_failed_clip_and_executor_runs_batches(
 ) -> None:
     from concurrent.futures import ThreadPoolExecutor
 
+    from common.errors import run_cli
     from render.cli import main
     from render.clips import render_clips
     from render.encode import probe
-    from stylize.errors import run_cli
 
     d = rendered["dir"]
     doc = json.loads((d / "stimuli.json").read_text())
@@ -281,10 +281,10 @@ def test_cli_exits_2_naming_the_failed_clip_and_executor_runs_batches(
 
 def test_keys_round_trip_through_a_saved_blend(tmp_path: Path) -> None:
     """Take -> Blender action -> .blend on disk -> Take: every key and handle to 1e-9."""
+    from common.errors import run_cli
+    from curves.formats import write_take
     from render.blendio import export_blend, read_blend
     from render.cli import main
-    from stylize.errors import run_cli
-    from stylize.formats import write_take
 
     rng = np.random.default_rng(3)
     take = _random_take(rng)
@@ -305,7 +305,7 @@ def test_keys_round_trip_through_a_saved_blend(tmp_path: Path) -> None:
     assert (
         run_cli(main, ["import-blend", str(tmp_path / "c.blend"), "--out", str(tmp_path / "back.json")]) == 0
     )
-    from stylize.formats import read_take
+    from curves.formats import read_take
 
     assert read_take(tmp_path / "back.json").curves == back.curves
     assert back.fps == take.fps and set(back.channels) == set(take.channels)
@@ -319,7 +319,7 @@ def test_keys_round_trip_through_a_saved_blend(tmp_path: Path) -> None:
 
 
 def _random_take(rng: np.random.Generator):
-    from stylize.model import Curve, Key, Take
+    from curves.model import Curve, Key, Take
 
     curves = []
     for name in ("jawOpen", "browDownLeft", "mouthSmileRight", "headYaw", "squashStretch"):
@@ -405,9 +405,9 @@ if __name__ == "__main__":
 
 def test_cli_overrides_render_with_cycles(rendered: dict) -> None:
     """`--engine cycles --width/--height/--samples` override the manifest; Cycles renders the head."""
+    from common.errors import run_cli
     from render.cli import main
     from render.encode import probe
-    from stylize.errors import run_cli
 
     d = rendered["dir"]
     doc = json.loads((d / "stimuli.json").read_text())
@@ -424,8 +424,8 @@ def test_cli_overrides_render_with_cycles(rendered: dict) -> None:
 
 
 def test_sheet_of_one_sentence(rendered: dict) -> None:
+    from common.errors import ToonfaceError
     from render.sheet import sheet_rows_from_manifest
-    from stylize.errors import ToonfaceError
 
     rows = sheet_rows_from_manifest(rendered["out"] / "manifest.json", emotion="anger", example=1)
     assert [r["label"].split("\n")[0] for r in rows] == ["artist", "hmm-refined", "mocap", "mocap", "mocap"]
@@ -434,9 +434,9 @@ def test_sheet_of_one_sentence(rendered: dict) -> None:
 
 
 def test_compare_renders_takes_side_by_side(rendered: dict) -> None:
+    from common.errors import run_cli
     from render.cli import main
     from render.encode import probe
-    from stylize.errors import run_cli
 
     d = rendered["dir"]
     out = d / "cmp-takes.mp4"

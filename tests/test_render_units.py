@@ -9,12 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from common.errors import ToonfaceError, run_cli
+from curves.model import Curve, Key, Take
 from data_schema import stimuli
 from render import keys as K
 from render.channels import ARKIT_BLENDSHAPES, CONTROLS, ROTATIONS, canonical_name, map_channels
 from render.timing import clip_frame_count, clip_frame_times
-from stylize.errors import ToonfaceError, run_cli
-from stylize.model import Curve, Key, Take
 
 # -- channel names --------------------------------------------------------------
 

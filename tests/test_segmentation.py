@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stylize.errors import ToonfaceError
+from common.errors import ToonfaceError
+from curves.model import Curve, Database, Key
 from stylize.examples import keyed_take
-from stylize.model import Curve, Database, Key
 from stylize.segmentation import ExampleSegment, curve_table, sample_curve, segment_curve, segment_dictionary
 
 
@@ -79,7 +79,7 @@ def test_bad_k_and_short_curves_are_project_errors():
 
 
 def Take_of(c):
-    from stylize.model import Take
+    from curves.model import Take
 
     return Take({c.name: c}, fps=30)
 
@@ -118,7 +118,7 @@ def test_fast_sampling_agrees_with_the_model_evaluation(example):
 
 def _numpy_curve_table(curve, per_frame):
     """curve_table's numpy form before its compiled loops (the model's bezier_point on arrays)."""
-    from stylize.model import INTERPOLATIONS, bezier_point
+    from curves.model import INTERPOLATIONS, bezier_point
 
     kt, kv = curve.times, curve.values
     n = len(curve)

@@ -10,9 +10,10 @@ from pathlib import Path
 
 import pytest
 
+from common.errors import ToonfaceError
 from data_schema.clips import ClipEntry, ClipManifest
+from data_schema.simulation import RatingModel
 from study.config import (
-    RatingModel,
     StudyConfig,
     load_rating_model,
     load_study_config,
@@ -20,7 +21,6 @@ from study.config import (
 )
 from study.design import build_schedule, expected_answers, find_clips, write_conditions_csv
 from study.ratings import simulated_rating
-from stylize.errors import ToonfaceError
 
 CONDITIONS = ["artist", "mocap", "distance", "sax", "hmm"]
 REFINED = ["distance-refined", "hmm-refined"]
@@ -248,8 +248,8 @@ def test_simulated_ratings_recover_the_model_means():
 def test_schedule_cli_writes_the_conditions_file(paper_clips, tmp_path, capsys):
     import json
 
+    from common.errors import run_cli
     from study.cli import main
-    from stylize.errors import run_cli
 
     manifest, base = paper_clips
     mpath = base / "manifest.json"

@@ -1,7 +1,7 @@
 """Clip frames reach the screen: grab the X screen during playback and compare with the clip.
 
 The reference is independent of the player: each test clip frame has two
-known solid colours (top and bottom half, :func:`study.testing.frame_colours`),
+known solid colours (top and bottom half, :func:`tests.study_clips.frame_colours`),
 encoded by ffmpeg; the grab comes from the X server (PIL ImageGrab over
 XCB), i.e. what is on the screen after the flip, not what was drawn into a
 back buffer.
@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from data_schema.clips import load_clip_manifest
-from study.testing import frame_colours, make_clip_set
+from tests.study_clips import frame_colours, make_clip_set
 
 pytestmark = pytest.mark.display
 

@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from data_schema.responses import read_responses
-from study.testing import make_clip_set, write_short_protocol
+from tests.study_clips import make_clip_set, write_short_protocol
 from tests.test_study_session import expected_rows, observed_rows, run_args
 
 pytestmark = pytest.mark.display

@@ -21,7 +21,7 @@ from data_schema.responses import RESPONSE_COLUMNS, read_responses
 from study.config import load_study_config
 from study.design import build_schedule, find_clips
 from study.ratings import simulated_rating
-from study.testing import make_clip_set, write_short_protocol
+from tests.study_clips import make_clip_set, write_short_protocol
 
 pytestmark = pytest.mark.display
 REPO = Path(__file__).resolve().parents[1]
@@ -141,7 +141,7 @@ def test_duplicate_id_and_bad_input_fail_before_any_window(setup, tmp_path):
     }
     # one process for all cases: each must fail with one line and exit 2 before psychopy is imported
     script = (
-        "import json, sys\nfrom stylize.errors import run_cli\nfrom study.cli import main\n"
+        "import json, sys\nfrom common.errors import run_cli\nfrom study.cli import main\n"
         "out = {}\nfor name, argv in json.loads(sys.argv[1]).items():\n"
         "    out[name] = (run_cli(main, argv), 'psychopy' in sys.modules)\nprint(json.dumps(out))\n"
     )

@@ -6,9 +6,9 @@ import json
 
 import pytest
 
+from common.errors import ToonfaceError
 from data_schema.responses import RESPONSE_COLUMNS, read_responses
 from study.store import ResponseStore, response_path, software_versions
-from stylize.errors import ToonfaceError
 
 
 def answer(trial: int, question: str, rating: int = 4) -> dict:

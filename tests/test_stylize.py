@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 
+from curves.formats import read_take, write_take
 from data_schema.report import Report
 from stylize.examples import load_database
-from stylize.formats import read_take, write_take
 from stylize.pipeline import stylize
 from tests.test_warping import assert_c1_at
 
@@ -100,7 +100,7 @@ def test_real_artist_keys_work_as_a_database_through_sax(real_take, external):
         db_takes = [read_take(p) for p in lottie]
     except Exception as exc:  # the Lottie reader belongs to the formats engineer
         pytest.skip(f"Lottie reader not available: {exc}")
-    from stylize.model import Database
+    from curves.model import Database
 
     sub = real_take.subset(["jawOpen", "browDownLeft", "mouthSmileLeft"])
     out, report = stylize(sub, Database(db_takes), "sax", any_channel=True, skip_short=True, k=3, paa=3)
@@ -109,7 +109,7 @@ def test_real_artist_keys_work_as_a_database_through_sax(real_take, external):
 
 
 def test_a_paa_too_large_names_the_first_shortest_segment(real_take, database):
-    from stylize.errors import ToonfaceError
+    from common.errors import ToonfaceError
     from stylize.segmentation import segment_dictionary
 
     sub = real_take.subset(["jawOpen"])
@@ -121,3 +121,24 @@ def test_a_paa_too_large_names_the_first_shortest_segment(real_take, database):
         paa = m + 1
         with pytest.raises(ToonfaceError, match=f"segment {sg.first}[.][.]{sg.last} .* [(]{m} samples"):
             stylize(sub, database, "sax", scales=scales, paa=paa)
+
+
+def test_matcher_refuses_unknown_parameter(real_take):
+    """stylize.matchers.Matcher: a keyword the method does not declare is an error, not ignored."""
+    from common.errors import ToonfaceError
+    from stylize.matchers import MATCHERS
+    from stylize.motion import motion_curve
+    from stylize.params import Params
+
+    motion = motion_curve(real_take["jawOpen"], real_take.fps)
+    with pytest.raises(ToonfaceError, match=r"sax matcher: unknown parameter 'offset'"):
+        MATCHERS["sax"](motion, [], offset="mean")
+    with pytest.raises(ToonfaceError, match=r"distance matcher: unknown parameter 'free_edges'"):
+        MATCHERS["distance"].profiles_many([(motion, [], {"free_edges": None})])
+    with pytest.raises(ToonfaceError, match="free"):  # SAX does not take the coverage's free edges
+        MATCHERS["sax"](motion, [], free=np.ones(motion.n - 1, bool))
+    # what the pipeline passes is exactly what each method declares
+    p = Params().resolved("hmm")
+    assert set(MATCHERS["hmm"].keywords(p)) == {"band", "hmm_step", "feature_frames", "lam", "threshold"}
+    assert set(MATCHERS["distance"].keywords(p, free=np.ones(3, bool))) == {"offset", "free"}
+    assert set(MATCHERS) == {"distance", "sax", "hmm"}

@@ -16,8 +16,8 @@ import sys
 import numpy as np
 import pytest
 
+from curves.formats import read_take
 from stylize.examples import load_database
-from stylize.formats import read_take
 from stylize.pipeline import stylize
 
 pytestmark = pytest.mark.blender
@@ -27,7 +27,7 @@ import json, sys
 import bpy
 from bpy_extras import anim_utils
 from render import keys as K
-from stylize.formats import read_take
+from curves.formats import read_take
 
 bpy.ops.wm.read_factory_settings(use_empty=True)
 spec = json.loads(sys.stdin.read())
@@ -67,7 +67,7 @@ def stylized(external, tmp_path_factory):
     sub = take.subset(["eyeBlinkLeft", "browDownLeft", "jawOpen", "mouthSmileLeft", "noseSneerLeft"])
     out, _ = stylize(sub, load_database(), "distance")
     path = tmp_path_factory.mktemp("blender") / "stylized.json"
-    from stylize.formats import write_take
+    from curves.formats import write_take
 
     write_take(out, path)
     return out, path

@@ -9,12 +9,13 @@ from pathlib import Path
 
 import pytest
 
+from common.errors import run_cli
+from curves.formats import read_take, write_take
+from curves.model import Curve, Key, Take
 from data_schema.report import SCHEMA_PATH, Report, report_json_schema
-from stylize.errors import run_cli
+from stylize.cli import main as main_stylize
 from stylize.examples import load_database, performance_take
-from stylize.formats import read_take, write_take
-from stylize.model import Curve, Key, Take
-from stylize.pipeline import main_stylize, stylize
+from stylize.pipeline import stylize
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -135,6 +136,7 @@ def _bad_cases(tmp_path, small_take):
         "scales": (["--take", small_take, "--scales", "0", "1"], "scales"),
         "method": (["--take", small_take, "--method", "dtw"], "invalid choice"),
         "missing take": (["--take", tmp_path / "absent.csv"], "absent.csv"),
+        "reader option the format lacks": (["--take", small_take, "--subframes"], "Live Link CSV files only"),
     }
     if src.exists():
         cases["nan"] = (["--take", nan_csv], "nan")
@@ -156,7 +158,7 @@ def test_bad_input_is_one_line_exit_2_and_no_output(small_take, tmp_path, capsys
 def test_api_errors_name_the_problem():
     db = load_database()
     tk = performance_take("happiness", 1, 2.0).subset(["jawOpen"])
-    from stylize.errors import ToonfaceError
+    from common.errors import ToonfaceError
 
     with pytest.raises(ToonfaceError, match="unknown parameter"):
         stylize(tk, db, "distance", alphabett=4)
@@ -172,14 +174,31 @@ def test_committed_report_schema_is_the_generated_one():
     assert json.loads(SCHEMA_PATH.read_text()) == report_json_schema()
 
 
-def test_jobs_give_identical_results(small_take):
+@pytest.mark.parametrize("method", ["distance", "sax", "hmm"])
+def test_jobs_give_identical_results(small_take, method):
+    """stylize.driver: lock step on one worker and chunks on two give the same keys and figures."""
     tk = read_take(small_take)
     db = load_database()
-    one, rep1 = stylize(tk, db, "sax")
-    two, rep2 = stylize(tk, db, "sax", jobs=2)
+    one, rep1 = stylize(tk, db, method)
+    two, rep2 = stylize(tk, db, method, jobs=2)
     assert all(one[n].keys == two[n].keys for n in tk.curves)
-    assert rep1.total.keys_out == rep2.total.keys_out
-    from stylize.errors import ToonfaceError
+    drop = {"seconds"}
+    assert rep1.total.model_dump(exclude=drop) == rep2.total.model_dump(exclude=drop)
+    assert rep1.total.matches > 0
+    from common.errors import ToonfaceError
 
     with pytest.raises(ToonfaceError, match="jobs"):
         stylize(tk, db, "sax", jobs=0)
+
+
+def test_the_take_is_read_with_the_reader_options_of_curves(external, tmp_path, capsys):
+    """curves.options: ``--fps`` and ``--subframes`` reach the Live Link reader."""
+    src = external / "livelinkface-jmtechart/MySlate_3_Jason_Millers_iPhone.csv"
+    short = tmp_path / "short.csv"
+    short.write_text("".join(src.read_text().splitlines(keepends=True)[:40]))
+    out = tmp_path / "o.json"
+    code, err = _run(["--take", short, "--fps", "30", "--out", out], capsys)
+    assert code == 2 and "impossible at 30 fps" in err and not out.exists()  # the reader saw 30
+    code, err = _run(["--take", short, "--fps", "60", "--subframes", "--out", out], capsys)
+    assert code == 0, err
+    assert read_take(out).fps == 60.0 and read_take(out).meta["time_base"] == "subframe"

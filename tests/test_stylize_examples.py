@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stylize.errors import ToonfaceError
+from common.errors import ToonfaceError
 from stylize.examples import CHANNELS, EMOTIONS, build_database, keyed_take, load_database, performance_take
 from stylize.examples.generator import ROTATIONS
 

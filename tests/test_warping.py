@@ -5,10 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from curves.model import Curve
 from stylize.coverage import cover
 from stylize.examples import keyed_take, performance_take
-from stylize.matchers import distance, make_queries, motion_curve
-from stylize.model import Curve
+from stylize.matchers import distance
+from stylize.motion import motion_curve
+from stylize.queries import make_queries
 from stylize.segmentation import segment_curve
 from stylize.warping import assemble, bridge_gap, warp_segment
 

@@ -23,10 +23,10 @@ sys.path.insert(0, str(REPO))
 
 from PIL import Image, ImageDraw  # noqa: E402
 
+from curves.formats import read_take, write_take  # noqa: E402
+from curves.model import Curve, Key, Take  # noqa: E402
 from render.clips import render_clips  # noqa: E402
 from render.sheet import _font, contact_sheet  # noqa: E402
-from stylize.formats import read_take, write_take  # noqa: E402
-from stylize.model import Curve, Key, Take  # noqa: E402
 
 LIVELINK = (
     REPO.parent

@@ -14,8 +14,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from curves.model import Database, Take
 from stylize.examples.generator import CHANNELS, EMOTIONS, keyed_take, performance_take
-from stylize.model import Database, Take
 
 __all__ = [
     "CHANNELS",
@@ -41,14 +41,14 @@ def build_database() -> list[Take]:
 
 def load_database() -> Database:
     """The embedded example database (anger and happiness, 30 s each, ARKit channels)."""
-    from stylize.formats import read_take
+    from curves.formats import read_take
 
     return Database([read_take(DATABASE_FILES[e]) for e in EMOTIONS])
 
 
 def write_database() -> list[Path]:
     """Regenerate the shipped files from the generator."""
-    from stylize.formats import write_take
+    from curves.formats import write_take
 
     out = []
     for tk in build_database():

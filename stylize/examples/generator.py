@@ -38,8 +38,9 @@ from dataclasses import replace
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-from stylize.errors import ToonfaceError
-from stylize.model import Curve, Key, Take
+from common.errors import ToonfaceError
+from curves.model import Curve, Key, Take
+from data_schema.names import EMOTIONS
 
 # The ARKit channel names of a Live Link Face take (its CSV header, lower camel case).
 CHANNELS: tuple[str, ...] = tuple(
@@ -54,7 +55,6 @@ CHANNELS: tuple[str, ...] = tuple(
     "headYaw headPitch headRoll leftEyeYaw leftEyePitch leftEyeRoll rightEyeYaw rightEyePitch "
     "rightEyeRoll".split()
 )
-EMOTIONS = ("anger", "happiness")
 ROTATIONS = {
     "headYaw",
     "headPitch",

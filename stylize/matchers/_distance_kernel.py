@@ -1,17 +1,18 @@
 """Compiled kernel of the distance matcher: the paper's d(p(r), q_s) for a batch of queries.
 
-:func:`distance_matrix` replaces the numpy form of :func:`stylize.matchers.distance.profiles`
-(one window-matrix product per query length, then the SSE by cumulative sums on a padded
-(queries x starts) array, one call per step) with one loop over queries and starts.  It does
-the same IEEE operations on the same values in the same order, so the distances are those of
-the numpy form to the bit:
+:func:`distance_matrix` computes in one loop over queries and starts what the numpy form of
+:func:`stylize.matchers.distance.profiles` (tests/naive/sse.py, ``numpy_profiles``: one
+window-matrix product per query length, then the SSE by cumulative sums on a padded
+(queries x starts) array, one call per step) computes.  It does the same IEEE operations on
+the same values in the same order, so the distances are those of the numpy form to the bit
+(tests/test_matchers_distance.py::test_kernel_profiles_equal_the_numpy_form_to_the_bit):
 
 - a dot product ``q . p[r:r+m]`` is summed term by term from the first, as numpy's matmul
   does for the strided window matrix (not BLAS-able, so numpy's own inner loop; the caller
   keeps numpy for the only BLAS case, a single window, and for the FFT correlations);
 - window sums are differences of running sums from zero (``np.cumsum``'s order);
-- the SSE with the offset removed and the distance ``sqrt(SSE / n(s)) / range`` are the same
-  expressions as before, evaluated left to right.
+- the SSE with the offset removed and the distance ``sqrt(SSE / n(s)) / range`` are the numpy
+  form's expressions, evaluated left to right.
 
 ``q.sum()`` of each query is :func:`stylize._pairwise.pairwise_sums` (numpy's pairwise summation).
 """
@@ -34,7 +35,7 @@ def _window_dots(q: NDArray[np.float64], w: NDArray[np.float64]) -> NDArray[np.f
     """``q . w[r:r+m]`` for every start r, each summed term by term from the first.
 
     All starts at once, term j for every start in turn (SIMD across starts only, so each
-    start's terms are still added in order, as numpy's matmul loop adds them).
+    start's terms are added in order).
     """
     m = q.size
     acc = np.zeros(w.size - m + 1)

@@ -1,11 +1,12 @@
 """Compiled kernel of the SAX matcher: every query of a call against every window in one loop.
 
-:func:`sax_profiles` replaces the numpy steps of :func:`stylize.matchers.sax.profiles_numpy`
-(per query length a dozen small numpy calls: the query z-normalisation and PAA words, the
-windows' words, the MINDIST gather, the exact distances of the windows MINDIST lets through)
-with one loop over query lengths, queries and windows.  It does the same IEEE operations on
+:func:`sax_profiles` computes in one loop over query lengths, queries and windows what
+:func:`stylize.matchers.sax.profiles_numpy` computes in a dozen small numpy calls per query
+length (the query z-normalisation and PAA words, the windows' words, the MINDIST gather, the
+exact distances of the windows MINDIST lets through).  It does the same IEEE operations on
 the same values in the same order, so distances and MINDISTs are those of the numpy form to
-the bit:
+the bit (tests/test_matchers_sax.py::test_compiled_profiles_equal_the_numpy_form_to_the_bit
+and ``..._on_a_strided_motion_curve``):
 
 - sums that numpy reduces (the queries' means and deviations, ``_mean_std_rows``; MINDIST's
   sum over cells from 8 cells on; the exact distance's sum over samples; the squared norm of
@@ -62,7 +63,7 @@ def _window_words(
     cum: NDArray[np.float64],
     z: NDArray[np.float64],
 ) -> None:
-    """SAX words, means and deviations of every length-``m`` window (``sax.window_words_many``).
+    """SAX words, means and deviations of every length-``m`` window (``sax_words.window_words_many``).
 
     ``c``, ``c2`` are the running sums of ``p`` and ``p * p`` from zero (length ``n + 1``);
     window ``r``'s word goes to ``words[:, r]``; ``cum`` (``(w + 1) x n``) and ``z`` (``n``)
@@ -112,7 +113,10 @@ def _query_word(
     zq: NDArray[np.float64],
     word: NDArray[np.int64],
 ) -> None:
-    """z-normalise one query into ``zq`` and write its SAX word (``_mean_std_rows``, ``paa_rows``)."""
+    """z-normalise one query into ``zq`` and write its SAX word.
+
+    (``sax_words._mean_std_rows`` and ``sax_words.paa_rows`` of one row.)
+    """
     mu = pairwise_sum(q, 0, m) / m
     for k in range(m):
         d = q[k] - mu
@@ -152,7 +156,7 @@ def _mindists(
 ) -> int:
     """``MINDIST / sqrt(m)`` of one query word against the first ``nwin`` window words into ``out``.
 
-    ``sqrt(m / w) * sqrt(sum_k dist(q_k, p_k)^2) / sqrt(m)`` (``sax._mindists``); returns how
+    ``sqrt(m / w) * sqrt(sum_k dist(q_k, p_k)^2) / sqrt(m)`` (``sax_words._mindists``); returns how
     many are within ``threshold``.  ``acc`` and ``cells`` are scratch.
     """
     w = qword.size
@@ -180,7 +184,7 @@ def _mindists(
 
 @numba.njit(cache=True, error_model="numpy")
 def _window_dots(z: NDArray[np.float64], p: NDArray[np.float64], nwin: int, acc: NDArray[np.float64]) -> None:
-    """``acc[r] = z . p[r:r+m]`` for the first ``nwin`` windows, as numpy's matmul loop sums it.
+    """``acc[r] = z . p[r:r+m]`` for the first ``nwin`` windows.
 
     Each window's terms are added one by one from zero, term ``k`` of every window in turn
     (SIMD across windows), four terms per pass over the windows.

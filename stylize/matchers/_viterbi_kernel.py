@@ -1,6 +1,6 @@
 """The banded min-cost Viterbi recursion of one chain, compiled (numba).
 
-This is the inner loop of :func:`stylize.matchers.hmm.viterbi_multi` (paper,
+This is the inner loop of :func:`stylize.matchers.hmm_chains.viterbi_multi` (paper,
 "Third Approach"): for every node ``i`` of the example chain and every
 motion state ``j``
 
@@ -9,12 +9,16 @@ motion state ``j``
 
 with ``C(0, j) = ||phi_q(0) - phi_p(j)||`` (every frame may begin a window,
 I = [1, 0, ...]).  Equal costs go to the longest jump, as in the reference
-``tests/naive/viterbi.py``.  The arithmetic is that of the numpy code it
-replaced, operation for operation in the arrays' own float type (float32 in
-the pipeline): the jump costs ``|p(j) - p(j-d)|`` and ``lambda |dq|`` come in
-precomputed and rounded to that type, the emission adds the three squared
-feature differences in order, and the minimum is exact; so the costs,
-first states and back pointers are those of the numpy recursion to the bit.
+``tests/naive/viterbi.py``.  The arithmetic is that of the numpy recursion
+of ``tests/naive/viterbi_numpy.py``, operation for operation in the arrays'
+own float type (float32 in the pipeline): the jump costs ``|p(j) - p(j-d)|``
+and ``lambda |dq|`` come in precomputed and rounded to that type, the
+emission adds the three squared feature differences in order, and the
+minimum is exact; so the costs, first states and back pointers are those of
+the numpy recursion to the bit
+(tests/test_matchers_hmm.py::test_compiled_recursion_equals_the_numpy_form_to_the_bit).
+:func:`nearest_distances` equals the brute-force nearest distance to 1e-14
+relative (``test_nearest_distances_equal_brute_force``).
 """
 
 from __future__ import annotations

@@ -8,10 +8,10 @@ ScalingFactor) and every start r of the motion curve p,
 computed exactly for all r at once with the sliding dot product:
 ``SSE(r) = ||q||^2 + ||p_r||^2 - 2 q . p_r``, the window sums by running
 sums.  A compiled loop (:mod:`stylize.matchers._distance_kernel`) sums the
-dot products term by term, as numpy's product with the window matrix did;
-long queries with few companions of their length take a batched FFT
-correlation instead, and a query as long as the motion curve numpy's product
-(BLAS), both as before, so the profiles are those of the numpy form to the bit.
+dot products and the SSE; long queries with few companions of their length
+take a batched FFT correlation instead, and a query as long as the motion
+curve numpy's matrix product (BLAS), both handed to the loop by
+:func:`numpy_dots`.
 
 Offset ("zero centred to account for translational offset")
     ``offset="mean"`` (default) removes each window's and the segment's mean,
@@ -22,6 +22,18 @@ Offset ("zero centred to account for translational offset")
 Threshold scale
     The profile is ``sqrt(SSE / n(s)) / range(p)``: the RMS deviation per
     frame as a fraction of the channel's range.
+
+Guarantees, each checked in tests/test_matchers_distance.py:
+
+- the SSE of every window is the brute-force scan of tests/naive/sse.py to
+  1e-8, with the same best window, for each offset, and the coverage's
+  match is the brute-force best (``test_fft_profile_equals_brute_force``);
+- the profiles are those of the numpy form (tests/naive/sse.py,
+  ``numpy_profiles``) to the bit
+  (``test_kernel_profiles_equal_the_numpy_form_to_the_bit``);
+- with ``free``, a span over a covered edge is inf and every other distance
+  is the one without ``free``, to the bit
+  (``test_spans_over_covered_edges_are_inf_and_the_rest_unchanged``).
 """
 
 from __future__ import annotations
@@ -32,9 +44,16 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from stylize.errors import ToonfaceError
-from stylize.matchers import MotionCurve, Profile, Query
+from common.errors import ToonfaceError
 from stylize.matchers._distance_kernel import OFFSET_CODES, PAIRWISE_MAX, distance_matrix, pairwise_sums
+from stylize.motion import MotionCurve
+from stylize.params import Params
+from stylize.queries import Profile, Query
+
+#: the Params fields this matcher reads (stylize.matchers.Matcher); defaults are Params'
+PARAMETERS: tuple[str, ...] = ("offset",)
+TAKES_FREE = True  # it skips spans over edges the coverage has covered
+_D = Params()
 
 Offset = Literal["mean", "start", "none"]
 OFFSETS = ("mean", "start", "none")
@@ -105,9 +124,8 @@ def profiles(
     motion: MotionCurve,
     queries: Sequence[Query],
     *,
-    offset: Offset = "mean",
+    offset: Offset = _D.offset,  # type: ignore[assignment]
     free: NDArray[np.bool_] | None = None,
-    **_: object,
 ) -> list[Profile]:
     """Distance profiles of every query against the motion curve.
 

@@ -27,234 +27,77 @@ Flat curves
 
 Computation
     :func:`profiles` runs one compiled pass per call
-    (:mod:`stylize.matchers._sax_kernel`) that repeats the arithmetic of the
-    numpy form, :func:`profiles_numpy`, operation for operation, so both give
-    the same profiles to the bit.  Per query length, the exact distances of
-    the windows MINDIST lets through are summed directly when fewer than
+    (:mod:`stylize.matchers._sax_kernel`); :func:`profiles_numpy` is the
+    numpy form it repeats.  Per query length, the exact distances of the
+    windows MINDIST lets through are summed directly when fewer than
     ``DENSE`` of the (query, window) pairs pass, else from one dot product
-    per window (numpy's matrix-product form); both forms are kept because
-    their last bits differ.
+    per window (numpy's matrix-product form); the two forms differ in their
+    last bits, and both are computed as numpy computes them.  The words,
+    PAA, breakpoints and MINDIST are :mod:`stylize.matchers.sax_words` (with
+    its own guarantees); its functions are importable from here too.
+
+Guarantees, each checked in tests/test_matchers_sax.py:
+
+- the profiles are the textbook SAX profiles of tests/naive/sax.py (one
+  window at a time) to 1e-9 relative, with the same best window, by either
+  form of the exact distance (``test_profiles_equal_the_textbook_profile``);
+- :func:`profiles` equals :func:`profiles_numpy` to the bit, for every
+  ``DENSE`` and on a strided motion curve
+  (``test_compiled_profiles_equal_the_numpy_form_to_the_bit``,
+  ``test_compiled_profiles_equal_the_numpy_form_on_a_strided_motion_curve``);
+- more PAA cells than a query's samples, or none, is a
+  :class:`~common.errors.ToonfaceError`
+  (``test_more_paa_segments_than_samples_or_none_are_project_errors``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.stats import norm
 
+from common.errors import ToonfaceError
 from stylize._pairwise import PAIRWISE_MAX
-from stylize.errors import ToonfaceError
-from stylize.matchers import MotionCurve, Profile, Query
 from stylize.matchers._sax_kernel import sax_profiles
+from stylize.matchers.sax_words import (
+    _mean_std_rows,
+    _mindists,
+    _sq_table,
+    breakpoints,
+    paa_rows,
+    sax_table,
+    window_words_many,
+)
+from stylize.matchers.sax_words import _sum_sq_cells as _sum_sq_cells
+from stylize.matchers.sax_words import mindist as mindist
+from stylize.matchers.sax_words import paa_of as paa_of
+from stylize.matchers.sax_words import sax_word as sax_word
+from stylize.matchers.sax_words import window_words as window_words
+from stylize.matchers.sax_words import znorm as znorm
+from stylize.motion import MotionCurve
+from stylize.params import DEFAULT_THRESHOLD, Params
+from stylize.queries import Profile, Query
+
+#: the Params fields this matcher reads (stylize.matchers.Matcher); defaults are Params'
+PARAMETERS: tuple[str, ...] = ("alphabet", "paa", "threshold")
+TAKES_FREE = False  # it computes every span; the coverage skips those over covered edges
+_D = Params()
 
 FLAT = 0.01
 DENSE = 0.25  # above this fraction of windows passing MINDIST, exact distances by one matrix product
-
-
-@lru_cache(maxsize=16)
-def breakpoints(alphabet: int) -> NDArray[np.float64]:
-    """The ``a - 1`` Gaussian breakpoints beta_1..beta_{a-1} (normal quantiles i/a)."""
-    if not 3 <= alphabet <= 10:
-        raise ToonfaceError(f"SAX alphabet must have 3..10 symbols, got {alphabet}")
-    return norm.ppf(np.arange(1, alphabet) / alphabet)
-
-
-@lru_cache(maxsize=16)
-def _sq_table(alphabet: int) -> NDArray[np.float64]:
-    """The SAX table squared, cell by cell (what MINDIST sums)."""
-    t = sax_table(alphabet)
-    return t * t
-
-
-@lru_cache(maxsize=16)
-def sax_table(alphabet: int) -> NDArray[np.float64]:
-    """The SAX symbol distance lookup table (a x a)."""
-    b = breakpoints(alphabet)
-    r, c = np.meshgrid(np.arange(alphabet), np.arange(alphabet), indexing="ij")
-    hi, lo = np.maximum(r, c), np.minimum(r, c)
-    return np.where(np.abs(r - c) <= 1, 0.0, b[np.clip(hi - 1, 0, None)] - b[np.clip(lo, None, alphabet - 2)])
-
-
-def znorm(x: NDArray[np.float64], flat: float) -> NDArray[np.float64]:
-    """Zero mean, unit (population) standard deviation; zeros if std < ``flat``."""
-    sd = float(np.std(x))
-    return np.zeros_like(x) if sd < flat else (x - x.mean()) / sd
-
-
-def paa_of(x: NDArray[np.float64], w: int) -> NDArray[np.float64]:
-    """Piecewise aggregate approximation: ``w`` means of equal (fractional) length."""
-    n = x.size
-    c = np.concatenate([[0.0], np.cumsum(x)])
-    edges = np.arange(w + 1) * (n / w)
-    return np.diff(_cum_at(c, x, edges)) * (w / n)
-
-
-def _cum_at(c: NDArray[np.float64], x: NDArray[np.float64], pos: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Integral of the step function x over [0, pos) from its cumulative sum c."""
-    j = np.minimum(np.floor(pos).astype(np.int64), x.size - 1)
-    return c[j] + (pos - j) * x[j]
-
-
-def sax_word(x: NDArray[np.float64], w: int, alphabet: int, flat: float) -> NDArray[np.int64]:
-    """The SAX word (symbols 0..a-1) of a series: z-normalise, PAA, discretise."""
-    return np.searchsorted(breakpoints(alphabet), paa_of(znorm(x, flat), w), side="right")
-
-
-def paa_rows(x: NDArray[np.float64], w: int) -> NDArray[np.float64]:
-    """:func:`paa_of` of every row of ``x``."""
-    n = x.shape[1]
-    c = np.concatenate([np.zeros((x.shape[0], 1)), np.cumsum(x, axis=1)], axis=1)
-    j, frac = _paa_edges(n, w)
-    cum = c[:, j] + frac * x[:, j]
-    return np.diff(cum, axis=1) * (w / n)
-
-
-@lru_cache(maxsize=1024)
-def _paa_edges(n: int, w: int) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """Where the ``w + 1`` PAA cell edges of a length-``n`` series fall: (sample, fraction past it)."""
-    pos = np.arange(w + 1) * (n / w)
-    j = np.minimum(np.floor(pos).astype(np.int64), n - 1)
-    return j, (pos - j)[None, :]
-
-
-def _mean_std_rows(x: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``x.mean(axis=1, keepdims=True)``, ``x.std(axis=1, keepdims=True)`` by numpy's own steps, once."""
-    n = x.shape[1]
-    mean = np.add.reduce(x, axis=1, keepdims=True) / n
-    d = x - mean
-    np.multiply(d, d, out=d)
-    return mean, np.sqrt(np.add.reduce(d, axis=1, keepdims=True) / n)
-
-
-def window_words(p: NDArray[np.float64], m: int, w: int, alphabet: int, flat: float, stats: bool = False):
-    """SAX words of every length-``m`` window of ``p`` (shape (n - m + 1, w)), vectorised.
-
-    With ``stats=True`` returns ``(words, window means, window standard deviations)``.
-    """
-    n = p.size
-    nwin = n - m + 1
-    c = np.concatenate([[0.0], np.cumsum(p)])
-    c2 = np.concatenate([[0.0], np.cumsum(p * p)])
-    r = np.arange(nwin)
-    mean = (c[r + m] - c[r]) / m
-    sd = np.sqrt(np.maximum((c2[r + m] - c2[r]) / m - mean * mean, 0.0))
-    edges = r[:, None] + np.arange(w + 1)[None, :] * (m / w)
-    cells = np.diff(_cum_at(c, p, edges), axis=1) * (w / m)
-    flat_win = sd < flat
-    z = (cells - mean[:, None]) / np.where(flat_win, 1.0, sd)[:, None]
-    z[flat_win] = 0.0
-    words = np.searchsorted(breakpoints(alphabet), z, side="right")
-    return (words, mean, sd) if stats else words
-
-
-def window_words_many(
-    p: NDArray[np.float64], ms: Sequence[int], w: int, alphabet: int, flat: float
-) -> list[tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]]:
-    """:func:`window_words` ``(words, means, sds)`` for several window lengths in one pass.
-
-    The same arithmetic on a padded (lengths x starts) array, element for
-    element, so each result equals ``window_words(p, m, ..., stats=True)``.
-    """
-    n = p.size
-    m = np.asarray(ms, dtype=np.int64)
-    c = np.concatenate([[0.0], np.cumsum(p)])
-    c2 = np.concatenate([[0.0], np.cumsum(p * p)])
-    r = np.arange(n - int(m.min()) + 1)[None, :]
-    rr = np.where(r <= (n - m)[:, None], r, 0)
-    rm = rr + m[:, None]
-    mean = (c[rm] - c[rr]) / m[:, None]
-    sd = np.sqrt(np.maximum((c2[rm] - c2[rr]) / m[:, None] - mean * mean, 0.0))
-    edges = rr[:, :, None] + np.arange(w + 1)[None, None, :] * (m / w)[:, None, None]
-    cells = np.diff(_cum_at(c, p, edges), axis=2) * (w / m)[:, None, None]
-    flat_win = sd < flat
-    z = (cells - mean[:, :, None]) / np.where(flat_win, 1.0, sd)[:, :, None]
-    z[flat_win] = 0.0
-    words = np.searchsorted(breakpoints(alphabet), z, side="right")
-    out = []
-    for k, mk in enumerate(m):
-        nwin = n - int(mk) + 1
-        out.append((words[k, :nwin], mean[k, :nwin], sd[k, :nwin]))
-    return out
-
-
-def mindist(
-    word_q: NDArray[np.int64], words: NDArray[np.int64], n: int, alphabet: int
-) -> NDArray[np.float64]:
-    """MINDIST of one word against many (paper, eq. for min dist)."""
-    w = word_q.size
-    d = sax_table(alphabet)[word_q[None, :], words]
-    return np.sqrt(n / w) * np.sqrt(np.sum(d * d, axis=1))
-
-
-def _sum_sq_cells(
-    table: NDArray[np.float64], qwords: NDArray[np.int64], words: NDArray[np.int64]
-) -> NDArray[np.float64]:
-    """``sum_i dist(q_i, p_i)^2`` of every query word against every window word.
-
-    Below 8 cells numpy's sum over the cell axis adds them in order, so the
-    squared table is gathered and added one cell at a time (no (queries x
-    windows x w) array, same sums); from 8 cells on the plain sum.
-    """
-    w = qwords.shape[1]
-    if w >= 8:
-        cells = table[qwords[:, None, :], words[None, :, :]]
-        return np.sum(cells * cells, axis=2)
-    sq = table * table
-    acc = sq[qwords[:, None, 0], words[None, :, 0]]
-    for k in range(1, w):
-        acc += sq[qwords[:, None, k], words[None, :, k]]
-    return acc
-
-
-def _mindists(
-    table: NDArray[np.float64], groups: dict[int, tuple[NDArray[np.int64], NDArray[np.int64]]], w: int
-) -> dict[int, NDArray[np.float64]]:
-    """``MINDIST / sqrt(m)`` of each length ``m``'s query words against its window words.
-
-    Below 8 cells all lengths go through one padded (queries x windows)
-    gather, cell by cell in order as :func:`_sum_sq_cells` adds them
-    (elementwise, so the same sums); from 8 cells on one length at a time.
-    """
-    ms = list(groups)
-    if w >= 8 or len(ms) < 2:
-        return {
-            m: np.sqrt(m / w) * np.sqrt(_sum_sq_cells(table, qw, ww)) / np.sqrt(m)
-            for m, (qw, ww) in groups.items()
-        }
-    nwin = max(groups[m][1].shape[0] for m in ms)
-    W = np.zeros((len(ms), nwin, w), dtype=np.int64)
-    for g, m in enumerate(ms):
-        ww = groups[m][1]
-        W[g, : ww.shape[0]] = ww
-    QW = np.concatenate([groups[m][0] for m in ms])
-    gq = np.repeat(np.arange(len(ms)), [groups[m][0].shape[0] for m in ms])
-    Wq = W[gq]  # (queries, windows, w): each query row against its own length's windows
-    sq = table * table
-    acc = sq[QW[:, None, 0], Wq[:, :, 0]]
-    for k in range(1, w):
-        acc += sq[QW[:, None, k], Wq[:, :, k]]
-    out, r = {}, 0
-    for m in ms:
-        nq, nw = groups[m][0].shape[0], groups[m][1].shape[0]
-        out[m] = np.sqrt(m / w) * np.sqrt(acc[r : r + nq, :nw]) / np.sqrt(m)
-        r += nq
-    return out
 
 
 def profiles_numpy(
     motion: MotionCurve,
     queries: Sequence[Query],
     *,
-    alphabet: int = 5,
-    paa: int = 4,
-    threshold: float = 0.45,
+    alphabet: int = _D.alphabet,
+    paa: int = _D.paa,
+    threshold: float = DEFAULT_THRESHOLD["sax"],
     cache: dict | None = None,
-    **_: object,
 ) -> list[Profile]:
-    """:func:`profiles` in numpy: the form the compiled kernel reproduces to the bit.
+    """:func:`profiles` in numpy: the form that :mod:`stylize.matchers._sax_kernel` repeats.
 
     Queries of equal length are handled together; ``cache`` (a dict, per
     motion curve) keeps the windows' SAX words between calls.  :func:`profiles`
@@ -331,18 +174,16 @@ def profiles(
     motion: MotionCurve,
     queries: Sequence[Query],
     *,
-    alphabet: int = 5,
-    paa: int = 4,
-    threshold: float = 0.45,
-    **_: object,
+    alphabet: int = _D.alphabet,
+    paa: int = _D.paa,
+    threshold: float = DEFAULT_THRESHOLD["sax"],
 ) -> list[Profile]:
     """SAX profiles of every query (module docstring).
 
     One compiled pass (:func:`stylize.matchers._sax_kernel.sax_profiles`) for
-    every query shorter than the motion curve: the same arithmetic as
-    :func:`profiles_numpy`, so the same profiles to the bit.  A query as long
-    as the motion curve (a single window, whose product numpy does by BLAS)
-    or longer than ``PAIRWISE_MAX`` samples goes to :func:`profiles_numpy`.
+    every query shorter than the motion curve.  A query as long as the
+    motion curve (a single window, whose product numpy does by BLAS) or
+    longer than ``PAIRWISE_MAX`` samples goes to :func:`profiles_numpy`.
     The windows' words are computed afresh in each call (cheaper than a
     cache: most lengths of a call are new to the motion curve).
 

@@ -1,5 +1,5 @@
-"""The banded Viterbi in numpy, as stylize/matchers/hmm.py computed it before its recursion was
-compiled (commit 0e11c47): the reference the compiled kernel must equal to the bit in float32.
+"""The banded Viterbi recursion in numpy, array by array: the reference the compiled kernel
+(stylize/matchers/_viterbi_kernel.py) must equal to the bit in float32.
 
 ``viterbi_multi(...)`` has the interface of :func:`stylize.matchers.hmm.viterbi_multi`; its
 ``bound`` drops whole chains (checked every 4th node), where the kernel drops single states,

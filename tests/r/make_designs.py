@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.simulate import simulate_responses
+from tests.fixed_means import simulate_responses
 
 HERE = Path(__file__).resolve().parent
 

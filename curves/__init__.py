@@ -1,0 +1,11 @@
+"""The curve floor: the curve model, its evaluation, the file formats, plots and take operations.
+
+:mod:`curves.model` (``Key``, ``Curve``, ``Take``, ``Database``), :mod:`curves.evaluate`
+(many curves at once), :mod:`curves.formats` (read and write every supported
+file), :mod:`curves.plot`, :mod:`curves.arkit` (the ARKit channel names),
+:mod:`curves.takes` (cut, retime, join, select channels), :mod:`curves.options`
+(the reader options of every CLI) and ``toonface curves`` (:mod:`curves.cli`).
+:mod:`curves.bezier` holds the Bezier segment math ``Curve.evaluate`` uses.
+render and stylize stand on it; it imports only :mod:`common`.  What each
+module guarantees, and the test that checks it, is in its own docstring.
+"""

@@ -1,0 +1,51 @@
+"""The reader options every command that reads a curve file takes, in one place.
+
+``toonface curves info|convert|plot`` and ``toonface stylize --take`` add them
+with :func:`add_reader_options` and read with :func:`read_with_options`;
+``tests/test_curves_cli.py`` checks that an option a format cannot use is a
+one-line error naming the file.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from common.errors import ToonfaceError
+from curves.model import Take
+
+__all__ = ["add_reader_options", "read_with_options"]
+
+
+def add_reader_options(p: argparse.ArgumentParser) -> None:
+    """Add the reader options ``--animation``, ``--fps`` and ``--subframes`` to ``p``."""
+    p.add_argument("--animation", help="glTF: animation name or index (default: the first)")
+    p.add_argument(
+        "--fps", type=float, help="Live Link CSV / glTF: frame rate of the keys (default: inferred)"
+    )
+    p.add_argument(
+        "--subframes", action="store_true", help="Live Link CSV: place rows by their full timecode FF.fff"
+    )
+
+
+def read_with_options(path: str | Path, args: argparse.Namespace) -> Take:
+    """Read ``path`` with the reader options in ``args``; an option the format cannot take is an error."""
+    from curves.formats import read_take
+
+    p = Path(path)
+    ext = p.suffix.lower()
+    kw: dict[str, Any] = {}
+    if args.animation is not None:
+        if ext not in (".gltf", ".glb", ".vrma"):
+            raise ToonfaceError("--animation applies to glTF files only", path=p)
+        kw["animation"] = int(args.animation) if args.animation.isdigit() else args.animation
+    if args.fps is not None:
+        if ext not in (".csv", ".gltf", ".glb", ".vrma"):
+            raise ToonfaceError("--fps applies to Live Link CSV and glTF files only", path=p)
+        kw["fps"] = args.fps
+    if args.subframes:
+        if ext != ".csv":
+            raise ToonfaceError("--subframes applies to Live Link CSV files only", path=p)
+        kw["subframes"] = True
+    return read_take(p, **kw)

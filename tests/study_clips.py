@@ -1,0 +1,170 @@
+"""Tiny synthetic clips and manifests for tests and demos (no renderer needed).
+
+Each frame is split into a top and a bottom half of two solid colours, so a
+test can tell which frame is on the screen and that it is not upside down.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import subprocess
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from common.errors import ToonfaceError
+from data_schema.clips import ClipEntry, ClipManifest
+
+Colour = tuple[int, int, int]
+
+
+def frame_colours(index: int, n: int) -> tuple[Colour, Colour]:
+    """Distinct (top, bottom) colours of frame ``index`` of ``n``: a hue walk, bottom its complement."""
+    import colorsys
+
+    h = (index / max(n, 1)) % 1.0
+    top = tuple(round(255 * c) for c in colorsys.hsv_to_rgb(h, 0.9, 0.9))
+    bottom = tuple(round(255 * c) for c in colorsys.hsv_to_rgb((h + 0.5) % 1.0, 0.7, 0.5))
+    return top, bottom  # type: ignore[return-value]
+
+
+def make_frames(n: int, width: int, height: int) -> np.ndarray:
+    """(n, height, width, 3) uint8 frames, top/bottom halves in :func:`frame_colours`."""
+    frames = np.empty((n, height, width, 3), np.uint8)
+    for i in range(n):
+        top, bottom = frame_colours(i, n)
+        frames[i, : height // 2] = top
+        frames[i, height // 2 :] = bottom
+    return frames
+
+
+def make_clip(
+    path: str | Path,
+    frames: int = 8,
+    fps: float = 24.0,
+    width: int = 64,
+    height: int = 48,
+    audio: bool = True,
+) -> Path:
+    """Encode a clip with ffmpeg (H.264, lossless-ish, optional 440 Hz AAC track)."""
+    path = Path(path)
+    data = make_frames(frames, width, height)
+    cmd = ["ffmpeg", "-v", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{width}x{height}"]
+    cmd += ["-r", str(fps), "-i", "-"]
+    if audio:
+        cmd += ["-f", "lavfi", "-i", f"sine=frequency=440:sample_rate=44100:duration={frames / fps:.3f}"]
+    cmd += ["-c:v", "libx264", "-qp", "0", "-pix_fmt", "yuv444p", "-g", "1"]
+    if audio:
+        cmd += ["-c:a", "aac", "-shortest"]
+    cmd += [str(path)]
+    proc = subprocess.run(cmd, input=data.tobytes(), capture_output=True)
+    if proc.returncode != 0:
+        raise ToonfaceError(f"ffmpeg failed: {proc.stderr.decode(errors='replace').strip()}", path=path)
+    return path
+
+
+def make_clip_set(
+    folder: str | Path,
+    conditions: Sequence[str],
+    emotions: Iterable[str] = ("anger", "happiness"),
+    examples: int = 1,
+    frames: int = 8,
+    fps: float = 24.0,
+    width: int = 64,
+    height: int = 48,
+    audio: bool = True,
+) -> Path:
+    """Make one clip per (condition, emotion, example) and a manifest.json; return the manifest path.
+
+    Identical clips are encoded once and copied (hard-linked) to keep tests fast.
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    master = make_clip(folder / "_master.mp4", frames, fps, width, height, audio)
+    digest = hashlib.sha256(master.read_bytes()).hexdigest()
+    entries = []
+    for emotion in emotions:
+        for condition in conditions:
+            for example in range(1, examples + 1):
+                clip_id = f"{emotion}-{condition}-{example}"
+                target = folder / f"{clip_id}.mp4"
+                if not target.exists():
+                    target.hardlink_to(master)
+                entries.append(
+                    ClipEntry(
+                        clip_id=clip_id,
+                        condition=condition,
+                        emotion=emotion,
+                        example=example,
+                        path=target.name,
+                        frames=frames,
+                        fps=fps,
+                        duration=frames / fps,
+                        sha256=digest,
+                        width=width,
+                        height=height,
+                        audio=audio,
+                    )
+                )
+    manifest = ClipManifest(clips=entries)
+    out = folder / "manifest.json"
+    out.write_text(manifest.model_dump_json(by_alias=True, indent=2), encoding="utf-8")
+    return out
+
+
+SHORT_PROTOCOL = """\
+seed = {seed}
+
+[study]
+conditions = ["artist", "hmm"]
+examples = 1
+repetitions = {repetitions}
+practice_trial = {practice}
+fullscreen = false
+fixation_duration = {fixation}
+audio_blocks = {audio_blocks}
+
+[[study.refined_clips]]
+condition = "hmm-refined"
+emotion = "anger"
+example = 1
+
+[[study.refined_clips]]
+condition = "hmm-refined"
+emotion = "happiness"
+example = 1
+
+[study.player]
+window_size = [160, 120]
+
+[simulation]
+participants = 2
+female = 1
+refined_participants = 1
+refined_female = 0
+
+[simulation.model]
+frame_step = 2
+"""
+
+
+def write_short_protocol(
+    path: str | Path,
+    seed: int = 7,
+    repetitions: int = 1,
+    practice: bool = True,
+    fixation: float = 0.0,
+    audio_blocks: Sequence[int] = (3,),
+) -> Path:
+    """A shortened protocol for tests: 2 conditions x 2 emotions x 1 example, tiny window."""
+    path = Path(path)
+    text = SHORT_PROTOCOL.format(
+        seed=seed,
+        repetitions=repetitions,
+        practice=str(practice).lower(),
+        fixation=fixation,
+        audio_blocks=list(audio_blocks),
+    )
+    path.write_text(text, encoding="utf-8")
+    return path
