@@ -10,11 +10,12 @@ prints as one line on stderr with exit status 2, like every other user error.
 from __future__ import annotations
 
 import argparse
+import os
 from typing import NoReturn
 
 from common.errors import ToonfaceError
 
-__all__ = ["Parser", "subcommands"]
+__all__ = ["Parser", "default_jobs", "subcommands"]
 
 
 class Parser(argparse.ArgumentParser):
@@ -27,3 +28,11 @@ class Parser(argparse.ArgumentParser):
 def subcommands(parser: argparse.ArgumentParser, dest: str = "command") -> argparse._SubParsersAction:
     """Required sub-commands of ``parser`` whose parsers are :class:`Parser` too."""
     return parser.add_subparsers(dest=dest, required=True, parser_class=Parser)
+
+
+def default_jobs() -> int:
+    """The number of cores this process may use (``os.sched_getaffinity``): every ``-j``'s default."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # not Linux
+        return max(1, os.cpu_count() or 1)

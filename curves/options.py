@@ -20,7 +20,7 @@ __all__ = ["add_reader_options", "read_with_options"]
 
 def add_reader_options(p: argparse.ArgumentParser) -> None:
     """Add the reader options ``--animation``, ``--fps`` and ``--subframes`` to ``p``."""
-    p.add_argument("--animation", help="glTF: animation name or index (default: the first)")
+    p.add_argument("--animation", help="glTF / Flare: animation name or index (default: the first)")
     p.add_argument(
         "--fps", type=float, help="Live Link CSV / glTF: frame rate of the keys (default: inferred)"
     )
@@ -37,8 +37,8 @@ def read_with_options(path: str | Path, args: argparse.Namespace) -> Take:
     ext = p.suffix.lower()
     kw: dict[str, Any] = {}
     if args.animation is not None:
-        if ext not in (".gltf", ".glb", ".vrma"):
-            raise ToonfaceError("--animation applies to glTF files only", path=p)
+        if ext not in (".gltf", ".glb", ".vrma", ".flr"):
+            raise ToonfaceError("--animation applies to glTF and Flare files only", path=p)
         kw["animation"] = int(args.animation) if args.animation.isdigit() else args.animation
     if args.fps is not None:
         if ext not in (".csv", ".gltf", ".glb", ".vrma"):

@@ -9,6 +9,7 @@ extension           read      write  module
 ``.gltf``/``.glb``  yes       yes    :mod:`.gltf`, :mod:`.gltf_write` (glTF 2.0 animation)
 ``.vrma``           yes       yes    as ``.glb`` (VRM animation)
 ``.fbx``            yes       no     :mod:`.fbx` (FBX ASCII animation curves)
+``.flr``            yes       no     :mod:`.flare` (Flare / 2Dimensions binary)
 ==================  ========  =====  ==========================================
 
 :func:`read_take` and :func:`write_take` are the two calls other stages use;
@@ -39,6 +40,7 @@ _READERS: dict[str, tuple[str, str]] = {
     ".glb": ("curves.formats.gltf", "read_gltf"),
     ".vrma": ("curves.formats.gltf", "read_gltf"),
     ".fbx": ("curves.formats.fbx", "read_fbx"),
+    ".flr": ("curves.formats.flare", "read_flare"),
     "_lottie": ("curves.formats.lottie", "read_lottie"),
 }
 _WRITERS: dict[str, tuple[str, str]] = {
