@@ -5,7 +5,7 @@ animated datablock (each shape-key block of the rig, and the controls
 object for rotations and ``squashStretch``); the F-curves live in the
 strip's channelbag for each slot.  Keys are written in bulk
 (``keyframe_points.add`` + ``foreach_set``) with FREE handles, exactly as
-:func:`render.keys.fcurve_arrays` lays them out, so Blender plays the very
+:func:`curves.fcurves.fcurve_arrays` lays them out, so Blender plays the very
 Bezier curves the stylizer produced; dense mocap is one key per frame.
 
 The action also keeps the float64 keys (``action["toonface_keys"]``), the
@@ -24,7 +24,7 @@ import numpy as np
 
 from common.errors import ToonfaceError
 from curves.model import Curve, Take
-from render import keys as K
+from curves import fcurves as K
 from render.channels import ChannelMap
 from render.rig import Rig
 

@@ -12,7 +12,7 @@ import pytest
 from common.errors import ToonfaceError, run_cli
 from curves.model import Curve, Key, Take
 from data_schema import stimuli
-from render import keys as K
+from curves import fcurves as K
 from render.channels import ARKIT_BLENDSHAPES, CONTROLS, ROTATIONS, canonical_name, map_channels
 from render.timing import clip_frame_count, clip_frame_times
 

@@ -1,7 +1,7 @@
 """A stylized take opens in Blender: render's F-curve arrays, evaluated by bpy itself (child process).
 
 The stylized curves are written as Blender F-curves with
-``render.keys.fcurve_arrays`` (what ``render.action.write_fcurve`` writes),
+``curves.fcurves.fcurve_arrays`` (what ``render.action.write_fcurve`` writes),
 and Blender's ``FCurve.evaluate`` must give the stylizer's values, and be
 C1 at every key (equal one-sided slopes), in Blender's own evaluation.
 """
@@ -26,7 +26,7 @@ SCRIPT = r"""
 import json, sys
 import bpy
 from bpy_extras import anim_utils
-from render import keys as K
+from curves import fcurves as K
 from curves.formats import read_take
 
 bpy.ops.wm.read_factory_settings(use_empty=True)

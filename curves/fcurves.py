@@ -1,4 +1,4 @@
-"""Keys <-> Blender F-curve arrays, exactly (no resampling), without bpy.
+"""Keys <-> Blender F-curve arrays (co, handles, interpolation, handle types), exactly, without bpy.
 
 A :class:`~curves.model.Curve` key becomes one Blender keyframe: ``co`` is
 (frame, value), the handles are the absolute positions of
