@@ -13,7 +13,9 @@ Condition = Literal["artist", "mocap", "distance", "sax", "hmm", "distance-refin
 Emotion = Literal["anger", "happiness"]
 QuestionId = Literal["expressive", "appealing", "cartoony", "message"]
 Experiment = Literal["unrefined", "refined"]
-Method = Literal["distance", "sax", "hmm"]  # the stylizer's matchers (toonface stylize --method)
+MatcherMethod = Literal["distance", "sax", "hmm"]  # the paper's matchers
+Baseline = Literal["bridge", "decimate", "cartoon"]  # what a user would pick instead (stylize.baselines)
+Method = Literal[MatcherMethod, Baseline]  # toonface stylize --method
 
 CONDITIONS: tuple[str, ...] = get_args(Condition)
 REFINED_CONDITIONS: tuple[str, ...] = ("distance-refined", "hmm-refined")
@@ -21,6 +23,8 @@ UNREFINED_CONDITIONS: tuple[str, ...] = tuple(c for c in CONDITIONS if c not in 
 EMOTIONS: tuple[str, ...] = get_args(Emotion)
 QUESTION_IDS: tuple[str, ...] = get_args(QuestionId)
 EXPERIMENTS: tuple[str, ...] = get_args(Experiment)
+MATCHER_METHODS: tuple[str, ...] = get_args(MatcherMethod)
+BASELINES: tuple[str, ...] = get_args(Baseline)
 METHODS: tuple[str, ...] = get_args(Method)
 #: the animation types each experiment's analysis compares (experiment 2 joins experiment 1's)
 EXPERIMENT_CONDITIONS: dict[str, tuple[str, ...]] = {"unrefined": UNREFINED_CONDITIONS, "refined": CONDITIONS}

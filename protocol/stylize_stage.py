@@ -30,13 +30,12 @@ from common.atomic import atomic_path, atomic_write
 from common.errors import ToonfaceError
 from curves.model import Database, Take
 from curves.takes import cut, join, split_channels, unmatched_patterns
+from data_schema.names import MATCHER_METHODS
 from protocol.executor import map_ordered
 from protocol.hashing import file_sha256
 from protocol.runner import RunContext
 from protocol.sources import load_take_source
 from stylize.polish import polish_take
-
-METHODS: tuple[str, ...] = ("distance", "sax", "hmm")
 
 
 def clip_id(emotion: str, condition: str, example: int) -> str:
@@ -160,7 +159,7 @@ def preflight(ctx: RunContext) -> None:
             raise ToonfaceError(f"[database] files: {f} not found", path=ctx.config_path)
     for r in c.study.refined_clips:
         method = r.condition.removesuffix("-refined")
-        if method not in METHODS or method == r.condition:
+        if method not in MATCHER_METHODS or method == r.condition:
             raise ToonfaceError(
                 f"[study] refined_clips: {r.condition!r} is not <method>-refined (e.g. distance-refined, "
                 "hmm-refined)",
@@ -257,7 +256,7 @@ def _refined(ctx: RunContext, styled: Styled, kept_of: dict[tuple[str, int], lis
     polished = []
     for r in c.study.refined_clips:
         method = r.condition.removesuffix("-refined")
-        if method not in METHODS:
+        if method not in MATCHER_METHODS:
             raise ToonfaceError(
                 f"[study] refined_clips: {r.condition!r} names no method", path=ctx.config_path
             )
@@ -309,7 +308,9 @@ def run_stylize(ctx: RunContext, work: Path) -> None:
     c = ctx.config
     mocap = load_mocap(ctx)
     check_channels(ctx, mocap)
-    methods = [m for m in METHODS if m in c.study.conditions or f"{m}-refined" in _refined_conditions(c)]
+    methods = [
+        m for m in MATCHER_METHODS if m in c.study.conditions or f"{m}-refined" in _refined_conditions(c)
+    ]
     for d in ("takes", "reports", "plots"):
         (work / d).mkdir()
     kept_of = {

@@ -15,11 +15,12 @@ import sys
 from pathlib import Path
 
 from common.atomic import atomic_write
-from common.cli import Parser
+from common.cli import Parser, default_jobs
 from common.errors import ToonfaceError
 from curves.model import Database
 from curves.options import add_reader_options, read_with_options
 from data_schema.names import METHODS
+from data_schema.report import Report
 from stylize.params import Params
 from stylize.pipeline import stylize
 
@@ -51,7 +52,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="FILE",
         help="example takes (hand-keyed); default: the embedded example database",
     )
-    ap.add_argument("--method", choices=METHODS, default="distance")
+    ap.add_argument(
+        "--method",
+        choices=METHODS,
+        default="distance",
+        help="a matcher (distance, sax, hmm) or a baseline (bridge: matching off; decimate: Blender's "
+        "Graph Editor Decimate; cartoon: the Cartoon Animation Filter, then Decimate)",
+    )
     ap.add_argument("--out", required=True, help="the stylized take (format by extension)")
     ap.add_argument("--report", help="write the report JSON here")
     ap.add_argument("--plot", help="write a before/after PNG here")
@@ -62,7 +69,16 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="A,B[,C]",
         help='channels that share key times (repeatable), or "auto" for left/right pairs',
     )
-    ap.add_argument("--jobs", "-j", type=int, default=1, help="stylize channels in this many processes")
+    ap.add_argument(
+        "--jobs", "-j", type=int, default=default_jobs(), help="stylize channels in this many processes"
+    )
+    b = ap.add_argument_group("baselines (decimate, cartoon)")
+    keys = b.add_mutually_exclusive_group()
+    keys.add_argument("--keys", type=int, help="keep this many keys on every channel")
+    keys.add_argument("--keys-like", metavar="REPORT.json", help="keep another run's key count per channel")
+    keys.add_argument("--error", type=float, help="Decimate to this error margin (channel units) instead")
+    b.add_argument("--sigma", type=float, default=d.sigma, help="cartoon: the filter's width in seconds")
+    b.add_argument("--cartoon-amplitude", type=float, default=d.cartoon_amplitude, help="cartoon: A")
     g = ap.add_argument_group("matching")
     g.add_argument("-k", type=int, default=d.k, help="minimum keys per example segment")
     g.add_argument("--split", choices=("salient", "middle"), default=d.split)
@@ -115,6 +131,14 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def keys_like(path: str | Path) -> dict[str, int]:
+    """Every channel's output key count in a stylize report JSON (``--keys-like``)."""
+    from data_schema._load import load_json_model
+
+    report = load_json_model(path, Report, "stylize report")
+    return {name: fig.keys_out for name, fig in report.channels.items()}
+
+
 def main(argv: list[str] | None = None) -> int:
     """``toonface stylize ...`` (``argv`` after the word ``stylize``)."""
     from curves.formats import WRITE_EXTENSIONS, read_take, write_take
@@ -132,6 +156,8 @@ def main(argv: list[str] | None = None) -> int:
     params = {f.name: getattr(args, f.name) for f in dataclasses.fields(Params) if hasattr(args, f.name)}
     params["couple"] = tuple(args.couple)
     params["scales"] = tuple(args.scales)
+    if args.keys_like:
+        params["keys"] = keys_like(args.keys_like)
     Params(**params).validate()  # before reading anything
     take = read_with_options(args.take, args)
     if args.database:

@@ -21,18 +21,18 @@ from collections.abc import Callable, Generator, Sequence
 from curves.model import Curve
 from stylize.matchers import Matcher, Request
 from stylize.queries import Profile
+from stylize.report import ChannelResult, Spans
 
 __all__ = ["ChannelResult", "ChannelSteps", "run_channels"]
 
-ChannelSteps = Generator[Request, list[Profile], tuple[Curve, int]]
-ChannelResult = tuple[str, Curve, int, float]  # name, stylized curve, matches, seconds
+ChannelSteps = Generator[Request, list[Profile], tuple[Curve, Spans]]
 StepsOf = Callable[[str], ChannelSteps]
 
 
-def lock_step(names: Sequence[str], steps_of: StepsOf, matcher: Matcher) -> list[ChannelResult]:
+def lock_step(names: Sequence[str], steps_of: StepsOf, matcher: Matcher | None) -> list[ChannelResult]:
     """Every channel of ``names`` in lock step; a shared call's time is split evenly among its channels."""
     secs = dict.fromkeys(names, 0.0)
-    results: dict[str, tuple[Curve, int]] = {}
+    results: dict[str, tuple[Curve, Spans]] = {}
     gens: dict[str, ChannelSteps] = {}
     pending: dict[str, Request] = {}
     for n in names:
@@ -47,6 +47,7 @@ def lock_step(names: Sequence[str], steps_of: StepsOf, matcher: Matcher) -> list
     while pending:
         t = time.perf_counter()
         order = list(pending)
+        assert matcher is not None, "a channel without a matcher asked for profiles"
         outs = matcher.profiles_many([pending[n] for n in order])
         share = (time.perf_counter() - t) / len(order)
         nxt = {}
@@ -61,10 +62,10 @@ def lock_step(names: Sequence[str], steps_of: StepsOf, matcher: Matcher) -> list
     return [(n, results[n][0], results[n][1], secs[n]) for n in names]
 
 
-_WORKER: tuple[StepsOf, Matcher] | None = None  # set in each forked worker by _install
+_WORKER: tuple[StepsOf, Matcher | None] | None = None  # set in each forked worker by _install
 
 
-def _install(steps_of: StepsOf, matcher: Matcher) -> None:
+def _install(steps_of: StepsOf, matcher: Matcher | None) -> None:
     global _WORKER
     _WORKER = (steps_of, matcher)
 

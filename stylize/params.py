@@ -52,6 +52,11 @@ class Params:
     jump k - j per example node), ``hmm_step`` (motion frames between example
     nodes), ``feature_frames`` (h in phi = [p, h p', h^2 p'']), ``lam``
     (lambda, None = the paper's ratio of curve lengths).
+    Baselines (:mod:`stylize.baselines`): ``keys`` (decimate, cartoon: keys to
+    keep on every channel, or a ``{channel: keys}`` mapping), ``error``
+    (decimate, cartoon: Blender's error margin instead, channel units),
+    ``sigma`` (cartoon: the filter's Gaussian width in seconds) and
+    ``cartoon_amplitude`` (cartoon: A, the exaggeration).
     """
 
     k: int = 3
@@ -73,6 +78,10 @@ class Params:
     hmm_step: int = 2
     feature_frames: float = 6.0
     lam: float | None = None
+    keys: int | dict[str, int] | None = None
+    error: float | None = None
+    sigma: float = 0.1
+    cartoon_amplitude: float = 1.0
     gain_limits: tuple[float, float] = field(default=(0.25, 4.0))
     bounds: str | None = "auto"
     reject: float | None = 0.15
@@ -82,8 +91,8 @@ class Params:
     def resolved(self, method: str) -> Params:
         return dataclasses.replace(
             self,
-            threshold=DEFAULT_THRESHOLD[method] if self.threshold is None else self.threshold,
-            amplitude=DEFAULT_AMPLITUDE[method] if self.amplitude is None else self.amplitude,
+            threshold=DEFAULT_THRESHOLD.get(method) if self.threshold is None else self.threshold,
+            amplitude=DEFAULT_AMPLITUDE.get(method) if self.amplitude is None else self.amplitude,
         )
 
     def validate(self) -> None:
@@ -132,6 +141,16 @@ class Params:
                 bad(f"{name}={v!r}: must be a positive fraction of the range (or None)")
         if self.bounds not in (None, "auto"):
             bad(f"bounds={self.bounds!r}: use auto or None")
+        counts = self.keys.values() if isinstance(self.keys, dict) else [self.keys]
+        for n in counts:
+            if n is not None and (not isinstance(n, int) or isinstance(n, bool) or n < 2):
+                bad(f"keys={n!r}: a curve keeps at least 2 keys (its ends)")
+        if self.error is not None and not (np.isfinite(self.error) and self.error > 0):
+            bad(f"error={self.error!r}: the error margin must be a positive number (channel units)")
+        if not (np.isfinite(self.sigma) and self.sigma > 0):
+            bad(f"sigma={self.sigma!r}: must be a positive number of seconds")
+        if not (np.isfinite(self.cartoon_amplitude) and self.cartoon_amplitude > 0):
+            bad(f"cartoon_amplitude={self.cartoon_amplitude!r}: must be positive")
         lo, hi = self.gain_limits
         if not 0 < lo <= 1 <= hi:
             bad(f"gain_limits={self.gain_limits!r}: need 0 < low <= 1 <= high")
@@ -141,4 +160,6 @@ class Params:
         d["scales"] = list(self.scales)
         d["couple"] = list(self.couple)
         d["gain_limits"] = list(self.gain_limits)
+        if isinstance(self.keys, dict):
+            d["keys"] = dict(self.keys)
         return d

@@ -24,14 +24,15 @@ from common.errors import ToonfaceError
 from curves.model import Curve, Database, Take
 from data_schema.names import METHODS
 from data_schema.report import Report
-from stylize.couple import couple, parse_groups
+from stylize.baselines.blender import BLENDER_BASELINES, run_blender_baseline
+from stylize.couple import parse_groups
 from stylize.coverage import Coverage
 from stylize.driver import ChannelSteps, run_channels
 from stylize.matchers import Matcher, matcher
 from stylize.motion import MotionCurve, motion_curve, motion_curves
 from stylize.params import Params
 from stylize.queries import make_queries
-from stylize.report import deviations, figures
+from stylize.report import ChannelResult, stylized_result
 from stylize.segmentation import ExampleSegment, segment_dictionary, span_table
 from stylize.warping import assemble
 
@@ -65,43 +66,49 @@ def stylize_curve(
 ) -> tuple[Curve, int]:
     """One channel: (stylized curve, number of matches).  ``params`` must be resolved; ``motion``
     (optional) is the curve's :func:`~stylize.motion.motion_curve` if already made."""
-    m = matcher(method)
+    m = None if method == "bridge" else matcher(method)
     steps = curve_steps(curve, fps, database, m, params, path, motion)
     try:
         request = next(steps)
         while True:
             motion_, queries, kw = request
-            request = steps.send(m(motion_, queries, **kw))
+            request = steps.send(m(motion_, queries, **kw))  # type: ignore[misc]
     except StopIteration as stop:
-        return stop.value
+        out, spans = stop.value
+        return out, len(spans)
 
 
 def curve_steps(
     curve: Curve,
     fps: float,
     database: Database,
-    matcher: Matcher,
+    matcher: Matcher | None,
     params: Params,
     path: str = "",
     motion: MotionCurve | None = None,
 ) -> ChannelSteps:
     """:func:`stylize_curve` as a generator: yields each round's ``(motion, queries, keywords)``
     for the matcher and is sent its profiles (:mod:`stylize.driver` runs the rounds of several
-    channels in lock step); returns (curve, matches)."""
-    method = matcher.name
+    channels in lock step); returns (curve, matched spans as (first, last) take frames).
+    Without a matcher (``bridge``) every span is bridged."""
+    method = "bridge" if matcher is None else matcher.name
     if motion is None:
         motion = motion_curve(
             curve, fps, smooth_frames=params.smooth_frames, path=path, curvature=method == "hmm"
         )
-    segments = segment_dictionary(
-        database,
-        curve.name,
-        k=params.k,
-        split=params.split,
-        emotion=params.emotion,
-        motion_fps=fps,
-        any_channel=params.any_channel,
-        skip_short=params.skip_short,
+    segments = (
+        []
+        if matcher is None
+        else segment_dictionary(
+            database,
+            curve.name,
+            k=params.k,
+            split=params.split,
+            emotion=params.emotion,
+            motion_fps=fps,
+            any_channel=params.any_channel,
+            skip_short=params.skip_short,
+        )
     )
     matches = []
     # The HMM's path does its own time scaling: one query per segment.
@@ -126,7 +133,7 @@ def curve_steps(
             queries = make_queries(chunk, fps, gap + 1, scales, tables, spans[fit])
             if queries:
                 # spans over covered edges are not computed by matchers that take `free`
-                kw = matcher.keywords(params, free=cov.used == 0)
+                kw = matcher.keywords(params, free=cov.used == 0)  # type: ignore[union-attr]
                 cov.offer((yield motion, queries, kw))
         matches = cov.result()
     out, kept = assemble(
@@ -139,12 +146,12 @@ def curve_steps(
         reject=params.reject,
         overshoot=params.overshoot,
     )
-    return out, len(kept)
+    return out, [(motion.start + m.start, motion.start + m.end) for m in kept]
 
 
 def _run_channels(
-    take: Take, database: Database, m: Matcher, p: Params, src: str, jobs: int
-) -> list[tuple[str, Curve, int, float]]:
+    take: Take, database: Database, m: Matcher | None, p: Params, src: str, jobs: int
+) -> list[ChannelResult]:
     """Every channel through :func:`curve_steps` (:func:`stylize.driver.run_channels`).
 
     The channels' motion curves are made first, all together
@@ -158,7 +165,7 @@ def _run_channels(
         take.fps,
         smooth_frames=p.smooth_frames,
         path=src,
-        curvature=m.name == "hmm",
+        curvature=m is not None and m.name == "hmm",
     )
     motions = dict(zip(names, made, strict=True))
     share = (time.perf_counter() - t0) / max(len(names), 1)
@@ -225,6 +232,23 @@ def stylize(
     p.validate()
     p = p.resolved(method)
     src = take_name or str(take.meta.get("source") or take.meta.get("name") or "<take>")
+    if not take.curves:
+        raise ToonfaceError(f"{src}: the take has no channels")
+    if not isinstance(jobs, int) or jobs < 1:
+        raise ToonfaceError(f"parameter jobs={jobs!r}: must be a positive number of processes")
+    groups = parse_groups(p.couple, take.channels)
+    if method in BLENDER_BASELINES:
+        results = run_blender_baseline(take, method, p, src)
+    else:
+        if method != "bridge":
+            _check_database(take, database, p, src)
+        m = None if method == "bridge" else matcher(method)
+        results = _run_channels(take, database, m, p, src, jobs)
+    return stylized_result(take, method, p, src, results, groups, database_names, t_start)
+
+
+def _check_database(take: Take, database: Database, p: Params, src: str) -> None:
+    """A matcher needs examples: a non-empty database with the emotion and channels asked for."""
     if not database.takes or not any(tk.curves for tk in database.takes):
         raise ToonfaceError("the example database is empty: give at least one example take")
     if p.emotion is not None and p.emotion not in database.emotions:
@@ -232,42 +256,9 @@ def stylize(
             f"the database has no example of emotion {p.emotion!r} "
             f"(it has {', '.join(database.emotions) or 'none'})"
         )
-    if not take.curves:
-        raise ToonfaceError(f"{src}: the take has no channels")
     common = [c for c in take.channels if c in set(database.channels)]
     if not common and not p.any_channel:
         raise ToonfaceError(
             f"{src}: no channel in common with the database (take: {', '.join(take.channels[:4])}...; "
             f"database: {', '.join(database.channels[:4])}...); use matching channel names or any_channel"
         )
-    groups = parse_groups(p.couple, take.channels)
-    curves: dict[str, Curve] = {}
-    counts: dict[str, tuple[int, float]] = {}
-    if not isinstance(jobs, int) or jobs < 1:
-        raise ToonfaceError(f"parameter jobs={jobs!r}: must be a positive number of processes")
-    for name, curve, n, secs in _run_channels(take, database, matcher(method), p, src, jobs):
-        curves[name] = curve
-        counts[name] = (n, secs)
-    curves = couple(curves, groups)
-    seconds = time.perf_counter() - t_start
-    dev = deviations(take.curves, curves)
-    channels = {n: figures(len(take.curves[n]), len(curves[n]), [dev[n]], *counts[n]) for n in take.curves}
-    total = figures(
-        take.key_count,
-        sum(len(curves[n]) for n in take.curves),
-        list(dev.values()),
-        sum(v[0] for v in counts.values()),
-        seconds,
-    )
-    meta = dict(take.meta)
-    meta.update({"stylized": method, "stylized_from": src})
-    out = Take(curves, take.fps, take.rig, meta)
-    report = Report(
-        method=method,
-        take=src,
-        database=database_names or ["<database>"],
-        params=p.as_dict(),
-        total=total,
-        channels=channels,
-    )
-    return out, report

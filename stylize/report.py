@@ -1,23 +1,33 @@
-"""The figures of a stylization report: keys, reduction, RMS and largest deviation from the mocap.
+"""A stylization's result and report: keys, reduction, RMS and largest deviation from the mocap.
 
 :func:`deviations` evaluates every stylized curve at the mocap's own key
 times (:func:`curves.evaluate.evaluate_curves`, ``Curve.evaluate`` to the
 bit); :func:`figures` sums them into a :class:`~data_schema.report.ReportFigures`
-for one channel or the whole take.  ``tests/test_stylize.py`` checks the
+for one channel or the whole take; :func:`stylized_result` couples the
+channels, builds the output take (with the matched spans a matcher found, for
+``toonface evaluate``'s coverage) and its :class:`~data_schema.report.Report`,
+for the matchers and the baselines alike.  ``tests/test_stylize.py`` checks the
 report against the curves.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping, Sequence
 
 import numpy as np
 
 from curves.evaluate import evaluate_curves
-from curves.model import Curve
-from data_schema.report import ReportFigures
+from curves.model import Curve, Take
+from data_schema.names import MATCHER_METHODS
+from data_schema.report import Report, ReportFigures
+from stylize.couple import couple
+from stylize.params import Params
 
-__all__ = ["Deviation", "deviations", "figures"]
+__all__ = ["ChannelResult", "Deviation", "Spans", "deviations", "figures", "stylized_result"]
+
+Spans = list[tuple[float, float]]  # matched (first, last) take frames of a channel
+ChannelResult = tuple[str, Curve, Spans, float]  # name, stylized curve, matched spans, seconds
 
 Deviation = tuple[float, int, float]  # (sum of squares, count, largest absolute deviation)
 
@@ -46,3 +56,47 @@ def figures(k_in: int, k_out: int, dev: Sequence[Deviation], matches: int, secon
         matches=matches,
         seconds=seconds,
     )
+
+
+def stylized_result(
+    take: Take,
+    method: str,
+    params: Params,
+    source: str,
+    results: Sequence[ChannelResult],
+    groups: Sequence[tuple[str, ...]],
+    database_names: list[str] | None,
+    t_start: float,
+) -> tuple[Take, Report]:
+    """The output take and its report from every channel's result (``t_start``: perf_counter at start)."""
+    curves: dict[str, Curve] = {}
+    counts: dict[str, tuple[int, float]] = {}
+    spans: dict[str, list[list[float]]] = {}
+    for name, curve, matched, secs in results:
+        curves[name] = curve
+        counts[name] = (len(matched), secs)
+        spans[name] = [[float(a), float(b)] for a, b in matched]
+    curves = couple(curves, groups)
+    seconds = time.perf_counter() - t_start
+    dev = deviations(take.curves, curves)
+    channels = {n: figures(len(take.curves[n]), len(curves[n]), [dev[n]], *counts[n]) for n in take.curves}
+    total = figures(
+        take.key_count,
+        sum(len(curves[n]) for n in take.curves),
+        list(dev.values()),
+        sum(v[0] for v in counts.values()),
+        seconds,
+    )
+    meta = dict(take.meta)
+    meta.update({"stylized": method, "stylized_from": source})
+    if method in MATCHER_METHODS:  # the coverage toonface evaluate reports
+        meta["matched_spans"] = spans
+    report = Report(
+        method=method,
+        take=source,
+        database=database_names or ["<database>"],
+        params=params.as_dict(),
+        total=total,
+        channels=channels,
+    )
+    return Take(curves, take.fps, take.rig, meta), report

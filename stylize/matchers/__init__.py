@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from common.errors import ToonfaceError
-from data_schema.names import METHODS
+from data_schema.names import MATCHER_METHODS
 from stylize.motion import MotionCurve
 from stylize.queries import Profile, Query
 
@@ -80,8 +80,8 @@ class Matcher:
 
 def matcher(method: str) -> Matcher:
     """The :class:`Matcher` of ``method`` (its module is imported on first use)."""
-    if method not in METHODS:
-        raise ToonfaceError(f"unknown method {method!r} (use {', '.join(METHODS)})")
+    if method not in MATCHER_METHODS:
+        raise ToonfaceError(f"unknown method {method!r} (use {', '.join(MATCHER_METHODS)})")
     if method not in _LOADED:
         mod = importlib.import_module(_MODULES[method])
         _LOADED[method] = Matcher(
@@ -109,10 +109,10 @@ class _Registry(Mapping[str, Matcher]):
         return matcher(method)
 
     def __iter__(self):
-        return iter(METHODS)
+        return iter(MATCHER_METHODS)
 
     def __len__(self) -> int:
-        return len(METHODS)
+        return len(MATCHER_METHODS)
 
 
 MATCHERS: Mapping[str, Matcher] = _Registry()
