@@ -189,6 +189,67 @@ def naive_table(take, db):
     )
 
 
+def comparison_table(take, db, library_sets, min_range=0.02):
+    """Each matcher beside bridge, Decimate and the Cartoon filter at its key count (stylize.compare)."""
+    from stylize.compare import compare_take
+    from stylize.style import style_features
+
+    for lib_name, lib_takes in library_sets:
+        lib = style_features(lib_takes)
+        t0 = time.perf_counter()
+        rows = compare_take(take, db, lib, {"distance": {}, "sax": {}, "hmm": {}}, name=TAKE.name)
+        print(
+            f"\n## At equal keys against {lib_name} ({sum(t.key_count for t in lib_takes)} keys; "
+            f"{time.perf_counter() - t0:.0f} s for the table)\n"
+        )
+        print("| keys of | method | keys | RMS | max dev | style | coverage | L/R beyond mocap | s |")
+        print("|---|---|---|---|---|---|---|---|---|")
+        for r in rows:
+            cov = "-" if r["coverage"] is None else f"{r['coverage']:.0%}"
+            cells = [r["group"], r["method"], r["keys"], f"{r['rms']:.4f}", f"{r['max_dev']:.3f}",
+                     f"{r['style_distance']:.3f}", cov, f"{r['lr_asymmetry']:.3f}",
+                     f"{r['seconds']:.2f}"]  # fmt: skip
+            print("| " + " | ".join(map(str, cells)) + " |")
+        print("\nGoal (issue 12), per matcher: style below bridge's, Decimate's and the Cartoon filter's; "
+              "RMS within 3x Decimate's; L/R asymmetry beyond the mocap's at most 0.02:\n")  # fmt: skip
+        for g in ("distance", "sax", "hmm"):
+            sel = {r["method"]: r["style_distance"] for r in rows if r["group"] == g}
+            me = next(r for r in rows if r["group"] == g and r["method"] == g)
+            dec = next(r for r in rows if r["group"] == g and r["method"] == "decimate")
+            beats = all(sel[g] < sel[b] for b in ("bridge", "decimate", "cartoon"))
+            ratio = me["rms"] / dec["rms"]
+            others = ", ".join(f"{b} {sel[b]:.3f}" for b in ("bridge", "decimate", "cartoon"))
+            print(f"- {g}: style {sel[g]:.3f} vs {others} -> {'met' if beats else 'not met'}; "
+                  f"RMS {ratio:.1f}x Decimate's -> {'met' if ratio <= 3 else 'not met'}; "
+                  f"L/R {me['lr_asymmetry']:.3f} -> "
+                  f"{'met' if me['lr_asymmetry'] <= 0.02 else 'not met'}")  # fmt: skip
+    for m in ("distance", "sax", "hmm"):
+        out, rep = stylize(take, db, m)
+        moving = [n for n in take.curves if np.ptp(take[n].values) > min_range]
+        misses = sorted(((rep.channels[n].max_dev, n) for n in moving), reverse=True)
+        quiet = [n for n in take.curves if np.ptp(take[n].values) <= min_range]
+        noisy = [(n, len(out[n])) for n in quiet if len(out[n]) > 2]
+        print(f"- {m}: largest local miss {misses[0][0]:.3f} ({misses[0][1]}), "
+              f"{sum(d > 0.1 for d, _ in misses)} of {len(moving)} moving channels miss by more than 0.1; "
+              f"{len(noisy)} of {len(quiet)} quiet channels get more than 2 keys "
+              f"({', '.join(f'{n} {k}' for n, k in noisy[:4])})")  # fmt: skip
+
+
+def baseline_times(take, db, repeat):
+    """Decimate and the Cartoon filter timed against the matchers in the same run, as ratios."""
+    print(f"\n## Baselines against the matchers, wall seconds (best of {repeat}; one Blender child each)\n")
+    best = {}
+    for m in ("distance", "sax", "hmm", "bridge"):
+        best[m] = min(timed(stylize, take, db, m)[1] for _ in range(repeat))
+    counts = {n: f.keys_out for n, f in stylize(take, db, "distance")[1].channels.items()}
+    for m in ("decimate", "cartoon"):
+        best[m] = min(timed(stylize, take, db, m, keys=counts)[1] for _ in range(repeat))
+    print("| method | wall s | / distance |")
+    print("|---|---|---|")
+    for m, sec in best.items():
+        print(f"| {m} | {sec:.2f} | {sec / best['distance']:.2f}x |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--methods", nargs="+", default=["distance", "sax", "hmm"])
@@ -196,6 +257,7 @@ def main() -> None:
     ap.add_argument("--channels", type=int, default=8)
     ap.add_argument("--skip-naive", action="store_true")
     ap.add_argument("--repeat", type=int, default=3, help="runs per method on the real take")
+    ap.add_argument("--skip-comparison", action="store_true", help="no baselines table")
     args = ap.parse_args()
     take = read_take(TAKE)
     db = load_database()
@@ -207,6 +269,14 @@ def main() -> None:
     if not args.skip_naive:
         naive_table(take, db)
     size_table(take, db, args.methods, args.sizes, args.channels)
+    if not args.skip_comparison:
+        faces = sorted((REPO.parent / "shared/data/external/noto-emoji-lottie-faces").glob("*.json"))
+        faces += sorted((REPO.parent / "shared/data/external/noto-emoji-lottie").glob("*.json"))
+        sets = [("the embedded example database", db.takes)]
+        if faces:
+            sets.append((f"the {len(faces)} hand-keyed Noto faces", [read_take(f) for f in faces]))
+        comparison_table(take, db, sets)
+        baseline_times(take, db, args.repeat)
 
 
 if __name__ == "__main__":

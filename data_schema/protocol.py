@@ -19,7 +19,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from data_schema.names import Emotion
+from data_schema.names import Baseline, Emotion
 from data_schema.study import SimulationConfig, StudyConfig
 
 _STRICT = ConfigDict(extra="forbid")
@@ -108,6 +108,31 @@ class MethodsConfig(BaseModel):
     hmm: dict[str, Any] = Field(default_factory=dict, description="HMM-Viterbi matcher parameters")
 
 
+class ComparisonConfig(BaseModel):
+    """What each method is set beside in the same run (stylize.compare): baselines at equal keys, sweeps."""
+
+    model_config = _STRICT
+
+    baselines: list[Baseline] = Field(
+        default_factory=lambda: ["bridge", "decimate", "cartoon"],
+        description="baselines run at each matcher's key count (empty: no comparison)",
+    )
+    sweep: list[float] = Field(
+        default_factory=lambda: [0.5, 0.75, 1.5, 2.0],
+        description="multipliers of each method's knob (threshold, gap tolerance, keys) for the frontier",
+    )
+    library: list[str] = Field(
+        default_factory=list,
+        description="library takes the style distance is measured against; empty = the database",
+    )
+
+    @model_validator(mode="after")
+    def _positive(self) -> ComparisonConfig:
+        if any(not m > 0 for m in self.sweep):
+            raise ValueError("sweep: every multiplier must be positive")
+        return self
+
+
 class PolishConfig(BaseModel):
     """The deterministic polish step that makes the refined takes (stylize/polish.py).
 
@@ -185,7 +210,7 @@ class AnalysisConfig(BaseModel):
 
 
 class QuickConfig(BaseModel):
-    """What ``--quick`` shrinks (only clip length and size and the number of participants)."""
+    """What ``--quick`` shrinks: clip length and size, the number of participants, the comparison's sweep."""
 
     model_config = _STRICT
 
@@ -197,6 +222,7 @@ class QuickConfig(BaseModel):
     female: int = Field(default=4, ge=1, description="of them female")
     refined_participants: int = Field(default=8, ge=3, description="experiment-2 participants")
     refined_female: int = Field(default=4, ge=1, description="of them female")
+    sweep: list[float] = Field(default_factory=list, description="the comparison's sweep (empty: none)")
 
 
 class ProtocolConfig(BaseModel):
@@ -217,6 +243,9 @@ class ProtocolConfig(BaseModel):
     )
     channels: ChannelsConfig = Field(description="stylized vs kept-from-mocap channels")
     methods: MethodsConfig = Field(default_factory=MethodsConfig, description="matcher parameters")
+    comparison: ComparisonConfig = Field(
+        default_factory=ComparisonConfig, description="baselines and sweeps each method is set beside"
+    )
     polish: PolishConfig = Field(default_factory=PolishConfig, description="the refined takes' polish")
     render: RenderConfig = Field(default_factory=RenderConfig, description="rendering")
     audio: AudioConfig = Field(default_factory=AudioConfig, description="speech for the blocks with sound")

@@ -85,6 +85,7 @@ def apply_quick(config: ProtocolConfig) -> ProtocolConfig:
         refined_participants=q.refined_participants,
         refined_female=q.refined_female,
     )
+    data["comparison"]["sweep"] = list(q.sweep)
     for table in ("mocap", "artist"):
         for take in data[table]:
             if take.get("seconds") is not None:

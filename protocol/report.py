@@ -175,7 +175,7 @@ def _figure2_section(ctx: RunContext) -> Section:
 
 
 def _figure3_section(ctx: RunContext) -> Section:
-    s = Section("Figure 3: keyframes per method", "figure3")
+    s = Section("Figure 3: keyframes per method, and what a user would pick instead", "figure3")
     s.img(ctx.stage_dir("analysis") / "figure3.png", "Average keyframes per clip: mocap and each method.")
     reports = sorted((ctx.stage_dir("stylize") / "reports").glob("*.json"))
     per: dict[str, list[dict[str, Any]]] = {}
@@ -202,7 +202,32 @@ def _figure3_section(ctx: RunContext) -> Section:
              f"{sum(t['rms'] for t in totals) / n:.4f}", f"{sum(t['seconds'] for t in totals):.2f}"]
         )  # fmt: skip
     s.table(rows)
-    s.p("The paper reports a reduction of about 90 % for all three methods.")
+    comp = ctx.stage_dir("stylize") / "comparison.json"
+    doc = _load(comp) if comp.is_file() else {"summary": []}
+    if not doc["summary"]:
+        s.p("The paper reports a reduction of about 90 % for all three methods. This run made no comparison.")
+        return s
+    s.p(
+        "The paper reports a reduction of about 90 % for all three methods. A reduction alone cannot tell "
+        "the method from plain key reduction: below, each matcher is set beside what a user would pick "
+        "instead at the same key count, in the same run: bridge (the pipeline with matching off, its gap "
+        "tolerance tuned to the key count), Blender's Graph Editor Decimate and the Cartoon Animation "
+        "Filter followed by Decimate. Style distance is measured against "
+        f"{', '.join(Path(x).name for x in doc['library'])} (0 = the library's own key statistics, "
+        "stylize/style.py); means over the mocap takes."
+    )
+    head = ["at the keys of", "method", "keys", "rms", "max dev", "style distance", "coverage", "L/R asym."]
+    table = [head]
+    for r in doc["summary"]:
+        cov = "-" if r["coverage"] is None else f"{100 * r['coverage']:.0f} %"
+        table.append([r["group"], r["method"], f"{r['keys']:.0f}", f"{r['rms']:.4f}", f"{r['max_dev']:.3f}",
+                      f"{r['style_distance']:.3f}", cov, f"{r['lr_asymmetry']:.3f}"])  # fmt: skip
+    s.table(table)
+    for v in doc["verdicts"]:
+        s.p(v)
+    png = ctx.stage_dir("stylize") / "comparison.png"
+    if png.is_file():
+        s.img(png, "Style distance against RMS: each method along its knob (threshold, gap tolerance, keys).")
     return s
 
 

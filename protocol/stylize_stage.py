@@ -9,7 +9,10 @@ Writes under ``OUT/stylize/``:
 - ``plots/<emotion>-<example>.png``: mocap against each method with keys marked
   (the paper's Figure 2);
 - ``takes.json``: the index of the clips (condition, emotion, example, take,
-  where it came from), ``polish.json``: which results were polished.
+  where it came from), ``polish.json``: which results were polished;
+- ``comparison.json``, ``comparison.png``: every matcher beside bridge,
+  Decimate and the Cartoon filter at its key count, and each method's sweep
+  of style distance against RMS (:mod:`protocol.comparison`).
 
 The (mocap take x method) jobs go to the run's executor (local processes or
 a Dask cluster); each job returns its take and report to this process, which
@@ -103,6 +106,7 @@ def _source_inputs(ctx: RunContext, sources: list[Any]) -> list[dict[str, Any]]:
 def stylize_inputs(ctx: RunContext) -> dict[str, Any]:
     c = ctx.config
     db = [str(ctx.resolve(f)) for f in c.database.files]
+    lib = [str(ctx.resolve(f)) for f in c.comparison.library]
     return {
         "seed": c.seed,
         "mocap": _source_inputs(ctx, c.mocap),
@@ -110,6 +114,8 @@ def stylize_inputs(ctx: RunContext) -> dict[str, Any]:
         "database": {f: (file_sha256(f) if Path(f).is_file() else None) for f in db},
         "channels": c.channels.model_dump(mode="json"),
         "methods": c.methods.model_dump(mode="json"),
+        "comparison": c.comparison.model_dump(mode="json"),
+        "library": {f: (file_sha256(f) if Path(f).is_file() else None) for f in lib},
         "polish": c.polish.model_dump(mode="json"),
         "seconds": c.render.seconds,
         "design": {
@@ -340,6 +346,7 @@ def run_stylize(ctx: RunContext, work: Path) -> None:
             clips.add(full, s.emotion, "artist", s.example, str(art.meta.get("source", "")))
     polished = _refined(ctx, styled, kept_of, clips)
     figures = _figure2(work, mocap, styled, methods, kept_of)
+    _compare(ctx, work, mocap, styled, methods, kept_of)
 
     order = [*c.study.conditions, *_refined_conditions(c)]
     clips.index.sort(key=lambda r: (c.study.emotions.index(r["emotion"]), order.index(r["condition"]),
@@ -348,6 +355,31 @@ def run_stylize(ctx: RunContext, work: Path) -> None:
                 work / "takes.json")  # fmt: skip
     _write_json({"schema": "toonface.protocol.polish/1", "params": c.polish.model_dump(mode="json"),
                  "refined": polished}, work / "polish.json")  # fmt: skip
+
+
+def _compare(ctx: RunContext, work: Path, mocap: dict[tuple[str, int], Take], styled: Styled,
+             methods: list[str], kept_of: dict[tuple[str, int], list[str]]) -> None:  # fmt: skip
+    """Every matcher beside the baselines at its key count, per take (:mod:`protocol.comparison`)."""
+    from protocol.comparison import comparison_job, mains_of, write_comparison
+
+    c = ctx.config
+    db_files = tuple(str(ctx.resolve(f)) for f in c.database.files)
+    lib_files = tuple(str(ctx.resolve(f)) for f in c.comparison.library)
+    jobs = []
+    if c.comparison.baselines or c.comparison.sweep:
+        for (emo, ex), take in sorted(mocap.items()):
+            sty = [ch for ch in take.channels if ch not in kept_of[(emo, ex)]]
+            params = {}
+            for m in methods:
+                params[m] = dict(getattr(c.methods, m))
+                if c.methods.same_emotion:
+                    params[m].setdefault("emotion", emo)
+            mains = mains_of(styled, emo, ex, sty)
+            jobs.append((take.subset(sty), db_files, lib_files, params, tuple(c.comparison.baselines),
+                         tuple(c.comparison.sweep), mains, clip_id(emo, "mocap", ex)))  # fmt: skip
+    results = map_ordered(ctx.executor, comparison_job, jobs, desc="compare", progress=ctx.progress)
+    library = list(lib_files) or list(db_files) or ["<embedded example database>"]
+    write_comparison(work, [r for rows in results for r in rows], library)
 
 
 def _refined_conditions(c: Any) -> list[str]:

@@ -1,8 +1,8 @@
-"""Compiled loop of :func:`stylize.warping.bridge_gap`: where a bridge needs breakdown keys.
+"""Compiled loop of :func:`stylize.bridging.bridge_gap`: where a bridge needs breakdown keys.
 
 :func:`breakdown_frames` runs the bridge's recursive refinement: the span ``a..b`` of the
 smoothed mocap is bridged by the cubic Hermite interval with the performer's values and
-slopes at its ends (:func:`stylize.warping.hermite`), and wherever the smoothed mocap
+slopes at its ends (:func:`stylize.bridging.hermite`), and wherever the smoothed mocap
 strays more than ``tol`` from it, a key goes at the frame of largest deviation (the first
 of equal ones) and both halves are refined in turn, down to halves of fewer than 4
 frames.  The Hermite values are the same expressions as ``hermite``'s, left to right, so

@@ -65,9 +65,10 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument(
         "--couple",
         action="append",
-        default=[],
+        default=None,
         metavar="A,B[,C]",
-        help='channels that share key times (repeatable), or "auto" for left/right pairs',
+        help='channels that share key times (repeatable); "auto" (the default): left/right pairs follow '
+        'their first side plus the performer\'s difference; "none": every channel alone',
     )
     ap.add_argument(
         "--jobs", "-j", type=int, default=default_jobs(), help="stylize channels in this many processes"
@@ -85,7 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--scales", type=float, nargs="+", default=list(d.scales), help="Keogh ScalingFactors")
     g.add_argument("--threshold", type=float, help="acceptance threshold (default: per method)")
     g.add_argument("--search", choices=("best", "first"), default=d.search)
-    g.add_argument("--amplitude", choices=("keep", "fit"), help="default: keep (distance), fit (sax, hmm)")
+    g.add_argument("--amplitude", choices=("keep", "fit"), help="fit (default): least-squares gain; keep")
     g.add_argument(
         "--gap-tolerance",
         type=_tolerance,
@@ -110,6 +111,31 @@ def build_parser() -> argparse.ArgumentParser:
         type=_tolerance,
         default=d.overshoot,
         help="shorten handles overshooting by more than this fraction of the range, or none",
+    )
+    g.add_argument(
+        "--mirror",
+        type=_tolerance,
+        default=d.mirror,
+        help="stylize a left/right pair once when its sides differ by at most this, or none",
+    )
+    g.add_argument(
+        "--max-miss",
+        type=_tolerance,
+        default=d.max_miss,
+        help="bridge a match that strays more than this from the mocap (channel units), or none",
+    )
+    g.add_argument("--bridge-idiom", choices=("library", "performer"), default=d.bridge_idiom)
+    g.add_argument(
+        "--no-keep-flat",
+        dest="keep_flat",
+        action="store_false",
+        help="the warp may tilt the artist's flat keys",
+    )
+    g.add_argument(
+        "--no-whole-frames",
+        dest="whole_frames",
+        action="store_false",
+        help="keep warped keys off whole frames",
     )
     g.add_argument(
         "--min-range",
@@ -154,7 +180,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.plot and Path(args.plot).suffix.lower() != ".png":
         raise ToonfaceError("--plot writes a PNG", path=args.plot)
     params = {f.name: getattr(args, f.name) for f in dataclasses.fields(Params) if hasattr(args, f.name)}
-    params["couple"] = tuple(args.couple)
+    couple = list(Params().couple) if args.couple is None else [c for c in args.couple if c.lower() != "none"]
+    params["couple"] = tuple(couple)
     params["scales"] = tuple(args.scales)
     if args.keys_like:
         params["keys"] = keys_like(args.keys_like)

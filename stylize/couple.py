@@ -6,12 +6,16 @@ keying coupled channels together is the cure it suggests.  A coupled group
 is stylized channel by channel as usual; then every other channel of the
 group is re-keyed at the *leader's* key times (the first channel named):
 its value and slope there are read from its own stylized curve, so it keeps
-its shape while the group moves on the same keys.
+its shape while the group moves on the same keys.  Left/right pairs
+(:func:`auto_groups`) can instead follow their first side plus the
+performer's own left/right difference (:func:`follow_pairs`), which keeps the
+output's asymmetry the performer's (``tests/test_stylize.py``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -70,10 +74,47 @@ def rekey(curve: Curve, times: np.ndarray) -> Curve:
 
 
 def couple(curves: Mapping[str, Curve], groups: Sequence[tuple[str, ...]]) -> dict[str, Curve]:
-    """Re-key every follower of each group at its leader's key times."""
+    """Re-key every follower of each group at its leader's key times (one keyed there already stays)."""
     out = dict(curves)
     for g in groups:
         times = curves[g[0]].times
         for c in g[1:]:
-            out[c] = rekey(curves[c], times)
+            if not np.array_equal(curves[c].times, times):
+                out[c] = rekey(curves[c], times)
+    return out
+
+
+def follow_pairs(
+    curves: Mapping[str, Curve], mocap: Mapping[str, Curve], pairs: Sequence[tuple[str, str]]
+) -> dict[str, Curve]:
+    """Each pair's second side keyed as its first plus the performer's left/right difference.
+
+    ``b = a + d``, with ``d`` the mocap's ``b - a`` (smoothed over about two
+    frames) at ``a``'s key times: both sides share key times and eases, and
+    they differ where and as much as the performer's sides did, so the
+    output's asymmetry stays the mocap's own.  A flat key of ``a`` stays flat
+    on ``b`` (an extreme keyed flat on both sides).
+    """
+    from scipy.ndimage import gaussian_filter1d
+
+    out = dict(curves)
+    for a, b in pairs:
+        lead, ma, mb = curves[a], mocap[a], mocap[b]
+        if len(lead) == 0 or len(ma) < 2 or len(mb) < 2:
+            continue
+        grid = np.arange(np.floor(min(ma.start, mb.start)), np.ceil(max(ma.end, mb.end)) + 1.0)
+        diff = gaussian_filter1d(mb.evaluate(grid) - ma.evaluate(grid), 2.0, mode="nearest")
+        slope = np.gradient(diff, grid) if grid.size > 1 else np.zeros_like(diff)
+        t = lead.times
+        d, ds = np.interp(t, grid, diff), np.interp(t, grid, slope)
+        keys = []
+        for k, dk, sk in zip(lead.keys, d, ds, strict=True):
+            flat = k.in_slope == 0.0 and k.out_slope == 0.0
+            ds_k = 0.0 if flat else float(sk)
+            keys.append(
+                replace(
+                    k, value=k.value + float(dk), in_slope=k.in_slope + ds_k, out_slope=k.out_slope + ds_k
+                )
+            )
+        out[b] = Curve(b, keys)
     return out

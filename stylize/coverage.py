@@ -18,7 +18,7 @@ segment first):
    (``stylize.pipeline`` feeds the dictionary in chunks), which is what keeps
    the cost of a large dictionary down.
 
-What no segment covers is closed by :func:`stylize.warping.bridge_gap`.
+What no segment covers is closed by :func:`stylize.bridging.bridge_gap`.
 """
 
 from __future__ import annotations

@@ -24,7 +24,7 @@ from stylize.couple import auto_groups
 from stylize.report import deviations
 from stylize.style import StyleFeatures, style_distance, style_features
 
-__all__ = ["check_same_take", "evaluate_outputs", "jitter", "lr_excess"]
+__all__ = ["check_same_take", "evaluate_outputs", "jitter", "lr_excess", "measure"]
 
 
 def _frames(mocap: Take) -> NDArray[np.float64]:
@@ -79,7 +79,8 @@ def _coverage(spans: Sequence[Sequence[float]] | None, frames: NDArray[np.float6
     return float(inside.mean()) if frames.size else 0.0
 
 
-def _measure(output: Take, mocap: Take, library: StyleFeatures, name: str) -> Result:
+def measure(output: Take, mocap: Take, library: StyleFeatures, name: str) -> Result:
+    """Every measure of one output (checked to be of ``mocap`` by the caller)."""
     frames = _frames(mocap)
     names = list(mocap.curves)
     out_v = {n: output.curves[n].evaluate(frames) for n in names}
@@ -155,5 +156,5 @@ def evaluate_outputs(
             keys=lib_keys,
             features={f: feats.fraction(f) for f in ("hold", "whole_frame", "flat_extreme")},
         ),
-        results=[_measure(out, mocap, feats, name) for name, out in outputs],
+        results=[measure(out, mocap, feats, name) for name, out in outputs],
     )

@@ -22,7 +22,7 @@ import numpy as np
 from common.errors import ToonfaceError
 
 DEFAULT_THRESHOLD = {"distance": 0.06, "sax": 0.45, "hmm": 0.12}
-DEFAULT_AMPLITUDE = {"distance": "keep", "sax": "fit", "hmm": "fit"}
+DEFAULT_AMPLITUDE = {"distance": "fit", "sax": "fit", "hmm": "fit"}
 
 
 @dataclass(frozen=True)
@@ -52,6 +52,16 @@ class Params:
     jump k - j per example node), ``hmm_step`` (motion frames between example
     nodes), ``feature_frames`` (h in phi = [p, h p', h^2 p'']), ``lam``
     (lambda, None = the paper's ratio of curve lengths).
+    Style and guards: ``mirror`` (a left/right pair whose mocap sides never
+    differ by more than this, channel units, is stylized once, from the mean
+    of its sides, and both sides get the same keys; None stylizes each side),
+    ``max_miss`` (a match straying more than this anywhere from the smoothed
+    mocap is bridged instead, channel units), ``keep_flat`` (the artist's flat
+    keys stay flat under the warp), ``whole_frames`` (warped keys of a
+    whole-frame library land on whole frames), ``bridge_idiom`` (library: a
+    gap is keyed with flat keys where the motion turns and breakdowns where
+    it strays; performer: breakdowns with the performer's tangents).
+    A channel whose mocap range is below ``min_range`` gets two flat keys.
     Baselines (:mod:`stylize.baselines`): ``keys`` (decimate, cartoon: keys to
     keep on every channel, or a ``{channel: keys}`` mapping), ``error``
     (decimate, cartoon: Blender's error margin instead, channel units),
@@ -70,7 +80,7 @@ class Params:
     emotion: str | None = None
     any_channel: bool = False
     skip_short: bool = False
-    couple: tuple[str, ...] = ()
+    couple: tuple[str, ...] = ("auto",)
     offset: str = "mean"
     alphabet: int = 5
     paa: int = 4
@@ -78,13 +88,18 @@ class Params:
     hmm_step: int = 2
     feature_frames: float = 6.0
     lam: float | None = None
+    mirror: float | None = 0.02
+    max_miss: float | None = 0.1
+    keep_flat: bool = True
+    whole_frames: bool = True
+    bridge_idiom: str = "library"
     keys: int | dict[str, int] | None = None
     error: float | None = None
     sigma: float = 0.1
     cartoon_amplitude: float = 1.0
     gain_limits: tuple[float, float] = field(default=(0.25, 4.0))
     bounds: str | None = "auto"
-    reject: float | None = 0.15
+    reject: float | None = 0.1
     min_range: float = 0.02
     overshoot: float | None = 0.05
 
@@ -139,6 +154,12 @@ class Params:
             v = getattr(self, name)
             if v is not None and not (np.isfinite(v) and v > 0):
                 bad(f"{name}={v!r}: must be a positive fraction of the range (or None)")
+        if self.mirror is not None and not (np.isfinite(self.mirror) and self.mirror >= 0):
+            bad(f"mirror={self.mirror!r}: must be a non-negative number (channel units, or None)")
+        if self.max_miss is not None and not (np.isfinite(self.max_miss) and self.max_miss > 0):
+            bad(f"max_miss={self.max_miss!r}: must be a positive number (channel units, or None)")
+        if self.bridge_idiom not in ("library", "performer"):
+            bad(f"bridge_idiom={self.bridge_idiom!r}: use library or performer")
         if self.bounds not in (None, "auto"):
             bad(f"bounds={self.bounds!r}: use auto or None")
         counts = self.keys.values() if isinstance(self.keys, dict) else [self.keys]

@@ -16,16 +16,17 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from common.errors import ToonfaceError
-from curves.model import Curve, Database, Take
+from curves.model import Curve, Database, Key, Take
 from data_schema.names import METHODS
 from data_schema.report import Report
 from stylize.baselines.blender import BLENDER_BASELINES, run_blender_baseline
-from stylize.couple import parse_groups
+from stylize.couple import auto_groups, follow_pairs, parse_groups
 from stylize.coverage import Coverage
 from stylize.driver import ChannelSteps, run_channels
 from stylize.matchers import Matcher, matcher
@@ -96,6 +97,9 @@ def curve_steps(
         motion = motion_curve(
             curve, fps, smooth_frames=params.smooth_frames, path=path, curvature=method == "hmm"
         )
+    if np.ptp(motion.p) <= params.min_range:
+        # tracker noise on a shape the face does not use: held flat, as an animator leaves it
+        return quiet_curve(motion), []
     segments = (
         []
         if matcher is None
@@ -118,9 +122,7 @@ def curve_steps(
         shortest = spans[:, list(scales).index(min(scales))]
     if method == "sax" and segments:
         _check_paa(segments, shortest, min(scales), params.paa)
-    # A channel that hardly moves (tracker noise on a shape the face does not use) is not
-    # matched: a bridge within gap_tolerance keys it, as an animator would leave it nearly flat.
-    if segments and np.ptp(motion.p) > params.min_range:
+    if segments:
         cov = Coverage(motion.n, threshold=float(params.threshold), search=params.search)
         tables: dict = {}
         for c0 in range(0, len(segments), CHUNK):
@@ -145,8 +147,64 @@ def curve_steps(
         bounds=params.bounds,
         reject=params.reject,
         overshoot=params.overshoot,
+        max_miss=params.max_miss,
+        keep_flat=params.keep_flat,
+        whole_frames=params.whole_frames,
+        bridge_idiom=params.bridge_idiom,
     )
     return out, [(motion.start + m.start, motion.start + m.end) for m in kept]
+
+
+def mirror_pairs(take: Take, tolerance: float) -> list[tuple[str, str]]:
+    """Left/right pairs keyed at the same times whose sides never differ by more than ``tolerance``."""
+    out = []
+    for a, b in auto_groups(take.channels):
+        ca, cb = take.curves[a], take.curves[b]
+        if len(ca) == len(cb) and np.array_equal(ca.times, cb.times):
+            if float(np.max(np.abs(ca.values - cb.values), initial=0.0)) <= tolerance:
+                out.append((a, b))
+    return out
+
+
+def mirrored_take(take: Take, pairs: list[tuple[str, str]]) -> Take:
+    """``take`` with each pair's first channel the mean of both sides and its second dropped."""
+    if not pairs:
+        return take
+    curves = dict(take.curves)
+    for a, b in pairs:
+        mean = (take.curves[a].values + take.curves[b].values) / 2
+        curves[a] = Curve(
+            a, [replace(k, value=float(v)) for k, v in zip(take.curves[a].keys, mean, strict=True)]
+        )
+        del curves[b]
+    return Take(curves, take.fps, take.rig, dict(take.meta))
+
+
+def _follow_within(
+    own: dict[str, Curve], take: Take, pairs: list[tuple[str, str]], max_miss: float | None
+) -> dict[str, Curve]:
+    """Each pair's second side follows its first; where that would miss the mocap by more than
+    ``max_miss``, the first follows the second; where both would, both keep their own keys."""
+
+    def misses(c: Curve, name: str) -> bool:
+        ref = take.curves[name]
+        return max_miss is not None and float(np.abs(c.evaluate(ref.times) - ref.values).max()) > max_miss
+
+    out = dict(own)
+    for a, b in pairs:
+        for lead, side in ((a, b), (b, a)):
+            got = follow_pairs(own, take.curves, [(lead, side)])[side]
+            if not misses(got, side):
+                out[side] = got
+                break
+    return out
+
+
+def quiet_curve(motion: MotionCurve) -> Curve:
+    """Two flat keys at the ends, at the channel's mean: a channel that moves less than ``min_range``."""
+    v = float(np.mean(motion.p))
+    ends = (motion.start, motion.start + motion.n - 1)
+    return Curve(motion.name, [Key(float(t), v, "bezier", 0.0, 0.0, tangent_type="flat") for t in ends])
 
 
 def _run_channels(
@@ -236,14 +294,33 @@ def stylize(
         raise ToonfaceError(f"{src}: the take has no channels")
     if not isinstance(jobs, int) or jobs < 1:
         raise ToonfaceError(f"parameter jobs={jobs!r}: must be a positive number of processes")
-    groups = parse_groups(p.couple, take.channels)
-    if method in BLENDER_BASELINES:
+    explicit = [g for g in p.couple if g.strip() != "auto"]
+    groups = parse_groups(explicit, take.channels)
+    if method in BLENDER_BASELINES:  # Blender's tools as a user runs them: no coupling
+        p = dataclasses.replace(p, couple=(), mirror=None)
+        groups = []
         results = run_blender_baseline(take, method, p, src)
     else:
         if method != "bridge":
             _check_database(take, database, p, src)
         m = None if method == "bridge" else matcher(method)
-        results = _run_channels(take, database, m, p, src, jobs)
+        pairs = mirror_pairs(take, p.mirror) if p.mirror is not None else []
+        results = _run_channels(mirrored_take(take, pairs), database, m, p, src, jobs)
+        followers = {a: b for a, b in pairs}
+        results += [
+            (followers[n], Curve(followers[n], c.keys), sp, s) for n, c, sp, s in results if n in followers
+        ]
+        if len(explicit) < len(p.couple):  # "auto": the other left/right pairs follow their first side
+            grouped = {c for g in groups for c in g} | {c for pr in pairs for c in pr}
+            moving = {n for n, c in take.curves.items() if np.ptp(c.values) > p.min_range}
+            follow = [
+                pr
+                for pr in auto_groups(take.channels)
+                if not grouped.intersection(pr) and moving.issuperset(pr)
+            ]
+            own = {n: c for n, c, _, _ in results}
+            followed = _follow_within(own, take, follow, p.max_miss)
+            results = [(n, followed[n], sp, sec) for n, _, sp, sec in results]
     return stylized_result(take, method, p, src, results, groups, database_names, t_start)
 
 

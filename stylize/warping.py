@@ -26,12 +26,14 @@ Amplitude
 
 Gaps (the paper deletes uncovered points; it does not say how the curve is
 closed)
-    :func:`bridge_gap` closes a span no segment matched with one Bezier
-    interval whose end tangents are the performer's (so the joins stay C1),
-    and, if ``gap_tolerance`` is given, adds keys where the bridge strays more
-    than ``gap_tolerance * range`` from the smoothed mocap (largest deviation
-    first, as an animator adds a breakdown).  Those keys are flagged
-    ``breakdown``.
+    :mod:`stylize.bridging` closes every span no segment matched, its ends
+    the performer's value and tangent (so the joins stay C1).
+
+Style
+    The artist's flat keys (an extreme or a hold keyed flat) stay flat under
+    the offset (``keep_flat``), and a whole-frame library's keys land on whole
+    frames (``whole_frames``), so the output keeps the library's eases, holds
+    and timing grid (measured by :mod:`stylize.style`).
 
 Bounds
     ``bounds="auto"``: when the mocap channel stays within [0, 1] (a
@@ -41,8 +43,10 @@ Bounds
 
 Quality guards (:func:`assemble`)
     A match whose warped keys still stray far from the mocap is dropped and
-    bridged (``reject``), and handles that would overshoot their interval are
-    shortened with their direction kept (``overshoot``, :func:`guard_handles`).
+    bridged: by RMS over its span (``reject``) or anywhere by more than
+    ``max_miss`` channel units from the raw mocap; handles that would
+    overshoot their interval are shortened with their direction kept
+    (``overshoot``, :func:`guard_handles`), before those checks.
 
 Output keys carry explicit tangents (``tangent_type`` "aligned"), so that a
 DCC tool does not recompute warped slopes as auto tangents.
@@ -54,40 +58,12 @@ from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
-from numpy.typing import NDArray
 
 from common.errors import ToonfaceError
-from curves.model import NONWEIGHTED, Curve, Key
-from stylize._warping_kernel import breakdown_frames
+from curves.model import Curve, Key
+from stylize.bridging import bridge_gap, quick_samples
 from stylize.motion import MotionCurve
 from stylize.queries import Match
-from stylize.segmentation import curve_table
-
-
-def hermite(
-    u: NDArray[np.float64], length: float, d0: float, s0: float, d1: float, s1: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Cubic Hermite h(u) on [0, 1] of a span ``length`` frames long, and dh/dt."""
-    u2, u3 = u * u, u * u * u
-    h = (
-        (2 * u3 - 3 * u2 + 1) * d0
-        + (u3 - 2 * u2 + u) * length * s0
-        + (-2 * u3 + 3 * u2) * d1
-        + (u3 - u2) * length * s1
-    )
-    dh = (
-        (6 * u2 - 6 * u) * d0
-        + (3 * u2 - 4 * u + 1) * length * s0
-        + (-6 * u2 + 6 * u) * d1
-        + (3 * u2 - 2 * u) * length * s1
-    ) / length
-    return h, dh
-
-
-def _quick_samples(keys: list[Key], frames: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The keys' curve at ``frames`` from a table of 8 points per frame (for fitting and checks only)."""
-    x, y = curve_table(Curve("w", keys), 8.0)
-    return np.interp(frames, x, y)
 
 
 def _time_mapped(match: Match, t0: float) -> list[Key]:
@@ -121,11 +97,18 @@ def warp_segment(
     *,
     amplitude: str = "keep",
     gain_limits: tuple[float, float] = (0.25, 4.0),
+    keep_flat: bool = True,
+    whole_frames: bool = True,
 ) -> list[Key]:
     """The keys that replace ``motion`` on ``match``'s span (module docstring).
 
     Returns keys in take frames, the first at ``match.start`` and the last at
     ``match.end``, each end with the smoothed mocap's value and slope.
+    ``keep_flat``: an artist's flat key (both slopes 0: an extreme or a hold,
+    keyed flat) stays flat under the offset, which then moves only its value.
+    ``whole_frames``: inner keys land on the nearest whole frame where the
+    artist's keys were on whole frames, as keys are in a DCC tool (a key that
+    would land on its neighbour's frame keeps its time).
     """
     if amplitude not in ("keep", "fit"):
         raise ToonfaceError(f"unknown amplitude {amplitude!r} (use keep or fit)")
@@ -137,7 +120,7 @@ def warp_segment(
     s, e = match.start, match.end
     target = motion.smooth
     if amplitude == "fit":
-        w = _quick_samples(keys, t0 + np.arange(s, e + 1.0))
+        w = quick_samples(keys, t0 + np.arange(s, e + 1.0))
         var = float(np.var(w))
         g = 1.0
         if var > 1e-12 * max(motion.range, 1e-12) ** 2:
@@ -164,20 +147,24 @@ def warp_segment(
     ft = np.array([k.time - t0 for k in keys])
     h = d0 + (d1 - d0) * (ft - s) / length
     dh = (d1 - d0) / length
-    out = [
-        Key(
-            k.time,
-            k.value + float(hk),
-            k.interpolation,
-            k.in_slope + dh,
-            k.out_slope + dh,
-            k.in_weight,
-            k.out_weight,
-            "aligned",
-            k.breakdown,
+    out = []
+    for k, hk in zip(keys, h, strict=True):
+        flat = keep_flat and k.in_slope == 0.0 and k.out_slope == 0.0
+        out.append(
+            Key(
+                k.time,
+                k.value + float(hk),
+                k.interpolation,
+                0.0 if flat else k.in_slope + dh,
+                0.0 if flat else k.out_slope + dh,
+                k.in_weight,
+                k.out_weight,
+                "flat" if flat else "aligned",
+                k.breakdown,
+            )
         )
-        for k, hk in zip(keys, h, strict=True)
-    ]
+    if whole_frames and all(abs(k.time - round(k.time)) < 1e-6 for k in match.segment.keys):
+        out = _on_whole_frames(out)
     # Exact ends (no rounding drift): the performer's value and tangent.
     out[0] = replace(
         out[0],
@@ -196,30 +183,14 @@ def warp_segment(
     return out
 
 
-def _mocap_key(motion: MotionCurve, i: int, breakdown: bool = False) -> Key:
-    s = float(motion.slope[i])
-    return Key(
-        motion.start + i,
-        float(motion.smooth[i]),
-        "bezier",
-        s,
-        s,
-        NONWEIGHTED,
-        NONWEIGHTED,
-        "aligned",
-        breakdown,
-    )
-
-
-def bridge_gap(motion: MotionCurve, a: int, b: int, gap_tolerance: float | None = None) -> list[Key]:
-    """Keys closing samples ``a``..``b`` that no segment matched (module docstring)."""
-    mids: list[int] = []
-    if gap_tolerance is not None and b - a > 3:
-        # breakdowns where the Hermite bridge strays from the smoothed mocap (compiled loop)
-        tol = gap_tolerance * motion.range
-        mids = breakdown_frames(motion.smooth, motion.slope, a, b, tol).tolist()
-    ends = [_mocap_key(motion, b)] if b != a else []
-    return [_mocap_key(motion, a)] + [_mocap_key(motion, i, breakdown=True) for i in mids] + ends
+def _on_whole_frames(keys: list[Key]) -> list[Key]:
+    """Inner keys moved to the nearest whole frame, where that keeps the times increasing."""
+    out = list(keys)
+    for i in range(1, len(out) - 1):
+        t = float(round(out[i].time))
+        if out[i - 1].time < t < out[i + 1].time:
+            out[i] = replace(out[i], time=t)
+    return out
 
 
 def _merge(left: Key, right: Key) -> Key:
@@ -270,6 +241,10 @@ def assemble(
     bounds: str | None = "auto",
     reject: float | None = 0.15,
     overshoot: float | None = 0.05,
+    max_miss: float | None = None,
+    keep_flat: bool = False,
+    whole_frames: bool = False,
+    bridge_idiom: str = "performer",
 ) -> tuple[Curve, list[Match]]:
     """The stylized curve: warped segments on their spans, bridges in between.
 
@@ -283,6 +258,12 @@ def assemble(
     overshoot : float, optional
         :func:`guard_handles` with a floor of ``overshoot * range``; None
         leaves handles as warped.
+    max_miss : float, optional
+        A match whose warped keys stray anywhere on its span more than this
+        (channel units) from the smoothed mocap is dropped and bridged: no
+        large local miss.  None keeps them.
+    keep_flat, whole_frames
+        :func:`warp_segment`'s; ``bridge_idiom``: :func:`bridge_gap`'s.
 
     Returns
     -------
@@ -294,24 +275,36 @@ def assemble(
     blend = bounds == "auto" and motion.p.min() >= 0.0 and motion.p.max() <= 1.0
     warped: list[tuple[Match, list[Key]]] = []
     for m in sorted(matches, key=lambda m: m.start):
-        keys = warp_segment(m, motion, amplitude=amplitude, gain_limits=gain_limits)
+        keys = warp_segment(
+            m,
+            motion,
+            amplitude=amplitude,
+            gain_limits=gain_limits,
+            keep_flat=keep_flat,
+            whole_frames=whole_frames,
+        )
         if blend:
             keys = within_bounds(keys, 0.0, 1.0)
-        if reject is not None:
-            w = _quick_samples(keys, motion.start + np.arange(m.start, m.end + 1.0))
-            rms = float(np.sqrt(np.mean((w - motion.smooth[m.start : m.end + 1]) ** 2)))
-            if rms > reject * motion.range:
+        if overshoot is not None:  # the handles as they will be, before the checks
+            keys = guard_handles(keys, overshoot * motion.range)
+        if reject is not None or max_miss is not None:
+            w = quick_samples(keys, motion.start + np.arange(m.start, m.end + 1.0))
+            d = w - motion.smooth[m.start : m.end + 1]
+            if reject is not None and float(np.sqrt(np.mean(d**2))) > reject * motion.range:
+                continue
+            raw = w - motion.p[m.start : m.end + 1]
+            if max_miss is not None and float(np.abs(raw).max()) > max_miss:
                 continue
         warped.append((m, keys))
     runs: list[list[Key]] = []
     pos = 0
     for m, keys in warped:
         if m.start > pos:
-            runs.append(bridge_gap(motion, pos, m.start, gap_tolerance))
+            runs.append(bridge_gap(motion, pos, m.start, gap_tolerance, bridge_idiom, max_miss))
         runs.append(keys)
         pos = m.end
     if pos < motion.n - 1 or not runs:
-        runs.append(bridge_gap(motion, pos, motion.n - 1, gap_tolerance))
+        runs.append(bridge_gap(motion, pos, motion.n - 1, gap_tolerance, bridge_idiom, max_miss))
     if blend:
         runs = [within_bounds(r, 0.0, 1.0) for r in runs]
     keys_out: list[Key] = []

@@ -66,7 +66,7 @@ def test_cartoon_is_decimated_to_the_same_key_count(take):
 def test_bridge_is_the_pipeline_with_every_channel_unmatched(take):
     db = load_database()
     bridged, rep = stylize(take, db, "bridge")
-    unmatched, _ = stylize(take, db, "distance", min_range=1e9)  # no channel moves enough to match
+    unmatched, _ = stylize(take, db, "distance", threshold=1e-12)  # no match is close enough
     assert all(bridged[n].keys == unmatched[n].keys for n in CHANNELS)
     assert rep.total.matches == 0 and "matched_spans" not in bridged.meta
 

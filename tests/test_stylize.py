@@ -142,3 +142,20 @@ def test_matcher_refuses_unknown_parameter(real_take):
     assert set(MATCHERS["hmm"].keywords(p)) == {"band", "hmm_step", "feature_frames", "lam", "threshold"}
     assert set(MATCHERS["distance"].keywords(p, free=np.ones(3, bool))) == {"offset", "free"}
     assert set(MATCHERS) == {"distance", "sax", "hmm"}
+
+
+def test_pairs_stay_as_symmetric_as_the_performer_and_quiet_channels_get_two_keys(result, real_take):
+    """The defaults: mirrored and followed left/right pairs, quiet channels held flat."""
+    from stylize.couple import auto_groups
+    from stylize.evaluate import lr_excess
+
+    _, out, _ = result
+    frames = np.arange(real_take.start, real_take.end + 1)
+    mine = {n: c.evaluate(frames) for n, c in out.curves.items()}
+    theirs = {n: c.evaluate(frames) for n, c in real_take.curves.items()}
+    assert max(lr_excess(mine, theirs).values()) <= 0.02
+    blink = next(p for p in auto_groups(real_take.channels) if p[0] == "eyeBlinkLeft")
+    assert out[blink[0]].keys == out[blink[1]].keys  # within 0.05 in the mocap: mirrored
+    for name, c in real_take.curves.items():
+        if np.ptp(c.values) <= 0.02:
+            assert len(out[name]) <= 2, name

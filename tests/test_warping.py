@@ -6,13 +6,14 @@ import numpy as np
 import pytest
 
 from curves.model import Curve
+from stylize.bridging import bridge_gap
 from stylize.coverage import cover
 from stylize.examples import keyed_take, performance_take
 from stylize.matchers import distance
 from stylize.motion import motion_curve
 from stylize.queries import make_queries
 from stylize.segmentation import segment_curve
-from stylize.warping import assemble, bridge_gap, warp_segment
+from stylize.warping import assemble, warp_segment
 
 
 def one_sided_slopes(curve: Curve, t: float, h: float = 1e-5) -> tuple[float, float]:
@@ -85,7 +86,7 @@ def test_bridges_add_breakdowns_until_within_tolerance():
 
 def _numpy_breakdowns(y, sl, a, b, tol):
     """bridge_gap's refinement before its compiled loop: hermite on arrays, np.argmax."""
-    from stylize.warping import hermite
+    from stylize.bridging import hermite
 
     x, idx, stack = np.arange(y.size, dtype=float), [], [(a, b)]
     while stack:
@@ -116,3 +117,46 @@ def test_bridge_breakdowns_are_where_the_numpy_loop_put_them():
         b = int(rng.integers(a + 4, n))
         tol = float(rng.choice([0.0, 1e-3, 0.05, 1.0])) * max(np.ptp(y), 1e-6)
         assert breakdown_frames(y, sl, a, b, tol).tolist() == _numpy_breakdowns(y, sl, a, b, tol), trial
+
+
+def test_a_library_bridge_keys_the_turns_flat_and_stays_within_tolerance():
+    from stylize.bridging import library_bridge
+
+    perf = performance_take("anger", 2, 4.0)
+    motion = motion_curve(perf["jawOpen"], perf.fps)
+    tol = 0.05 * motion.range
+    keys = library_bridge(motion, 0, motion.n - 1, tol)
+    c = Curve("b", keys)
+    dev = np.abs(c.evaluate(np.arange(motion.n, dtype=float)) - motion.smooth)
+    assert dev.max() <= tol * 1.02  # checked on a table of 8 points per frame
+    flat = [k for k in keys[1:-1] if k.in_slope == 0.0 and k.out_slope == 0.0]
+    assert flat and all(k.tangent_type == "flat" for k in flat)
+    turns = np.flatnonzero(np.diff(np.sign(motion.slope)) != 0)
+    for k in flat:  # a flat key sits where the motion turns
+        assert np.min(np.abs(turns - k.time)) <= 1
+    assert_c1_at(c, c.times[1:-1], motion.range)
+
+
+def test_flat_artist_keys_stay_flat_and_keys_land_on_whole_frames(problem):
+    motion, matches = problem
+    for m in matches:
+        src = m.segment.keys
+        keys = warp_segment(m, motion, keep_flat=True, whole_frames=True)
+        for k_src, k in zip(src[1:-1], keys[1:-1], strict=True):
+            if k_src.in_slope == 0.0 and k_src.out_slope == 0.0:
+                assert k.in_slope == 0.0 and k.out_slope == 0.0
+        if all(float(k.time).is_integer() for k in src):
+            inner = [k.time for k in keys[1:-1]]
+            moved = [t for t in inner if not float(t).is_integer()]
+            assert len(moved) <= len(inner) // 2  # only where rounding would collide
+        assert np.all(np.diff([k.time for k in keys]) > 0)
+
+
+def test_max_miss_drops_matches_that_stray(problem):
+    motion, matches = problem
+    _, kept = assemble(motion, matches, gap_tolerance=0.05, reject=None, max_miss=None)
+    _, guarded = assemble(motion, matches, gap_tolerance=0.05, reject=None, max_miss=0.02 * motion.range)
+    assert len(guarded) < len(kept)
+    for m in guarded:
+        w = Curve("w", warp_segment(m, motion)).evaluate(np.arange(m.start, m.end + 1.0))
+        assert np.abs(w - motion.smooth[m.start : m.end + 1]).max() <= 0.02 * motion.range * 1.05

@@ -10,6 +10,7 @@ so every channel reports no matched span.  ``tests/test_baselines.py`` runs both
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 
 from curves.model import Take
 from stylize.baselines.cartoon import cartoon_take
@@ -17,7 +18,7 @@ from stylize.baselines.decimate import decimate_takes
 from stylize.params import Params
 from stylize.report import ChannelResult
 
-__all__ = ["BLENDER_BASELINES", "run_blender_baseline"]
+__all__ = ["BLENDER_BASELINES", "run_blender_baseline", "run_blender_baselines"]
 
 BLENDER_BASELINES: tuple[str, ...] = ("decimate", "cartoon")
 
@@ -31,9 +32,19 @@ def baseline_source(take: Take, method: str, params: Params) -> Take:
 
 def run_blender_baseline(take: Take, method: str, params: Params, source: str = "") -> list[ChannelResult]:
     """Every channel of ``take`` through ``method`` (one Blender child for the take)."""
+    return run_blender_baselines(take, [(method, params)], source)[0]
+
+
+def run_blender_baselines(
+    take: Take, requests: Sequence[tuple[str, Params]], source: str = ""
+) -> list[list[ChannelResult]]:
+    """Each ``(method, params)`` on ``take``, all in one Blender child (the protocol's many baselines)."""
     t0 = time.perf_counter()
-    src = baseline_source(take, method, params)
-    src.meta.setdefault("source", source)
-    out = decimate_takes([src], [params.keys], params.error)[0]
-    secs = (time.perf_counter() - t0) / max(len(take.curves), 1)
-    return [(n, out.curves[n], [], secs) for n in take.curves]
+    sources = []
+    for method, params in requests:
+        src = baseline_source(take, method, params)
+        src.meta.setdefault("source", source)
+        sources.append(src)
+    outs = decimate_takes(sources, [p.keys for _, p in requests], [p.error for _, p in requests])
+    secs = (time.perf_counter() - t0) / max(len(take.curves) * len(requests), 1)
+    return [[(n, out.curves[n], [], secs) for n in take.curves] for out in outs]

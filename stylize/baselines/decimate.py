@@ -62,15 +62,21 @@ def _dense(curve: Curve) -> dict[str, list[float]]:
 
 
 def decimate_takes(
-    takes: Sequence[Take], keys: Sequence[Targets], error: float | None = None, timeout: float = 600.0
+    takes: Sequence[Take],
+    keys: Sequence[Targets],
+    errors: Sequence[float | None] | float | None = None,
+    timeout: float = 600.0,
 ) -> list[Take]:
-    """Every take decimated in one Blender child: to ``keys[i]`` per channel, or to ``error``.
+    """Every take decimated in one Blender child: to ``keys[i]`` per channel, or to ``errors[i]``.
 
     ``keys[i]`` is an int (every channel), a ``{channel: keys}`` mapping, or
-    None when ``error`` (the Graph Editor's error margin, channel units) is given.
+    None when ``errors[i]`` (the Graph Editor's error margin, channel units) is
+    given; one ``errors`` value applies to every take.
     """
+    if errors is None or isinstance(errors, (int, float)):
+        errors = [errors] * len(takes)
     jobs = []
-    for take, k in zip(takes, keys, strict=True):
+    for take, k, error in zip(takes, keys, errors, strict=True):
         targets = per_channel_keys(take, k, str(take.meta.get("source", "")))
         if targets is None and error is None:
             raise ToonfaceError(
