@@ -52,6 +52,13 @@ class Params:
     jump k - j per example node), ``hmm_step`` (motion frames between example
     nodes), ``feature_frames`` (h in phi = [p, h p', h^2 p'']), ``lam``
     (lambda, None = the paper's ratio of curve lengths).
+    The paper's forms, selectable: ``scaling`` (distance, SAX: "uniform"
+    stretches whole segments at ``scales``; "keogh" matches the left and
+    right thirds and stretches the middle by (q_r(x1) - q_l(x1)) / q_length),
+    ``hmm_form`` ("free": a path starts at any node within the band;
+    "paper": I = [1, 0, ...] and any forward jump, banded), ``sax_rank``
+    ("exact": matches ranked by the exact distance; "mindist": by MINDIST,
+    the exact distance only as the threshold check).
     Style and guards: ``mirror`` (a left/right pair whose mocap sides never
     differ by more than this, channel units, is stylized once, from the mean
     of its sides, and both sides get the same keys; None stylizes each side),
@@ -88,6 +95,9 @@ class Params:
     hmm_step: int = 2
     feature_frames: float = 6.0
     lam: float | None = None
+    scaling: str = "uniform"
+    hmm_form: str = "free"
+    sax_rank: str = "exact"
     mirror: float | None = 0.02
     max_miss: float | None = 0.1
     keep_flat: bool = True
@@ -158,6 +168,12 @@ class Params:
             bad(f"mirror={self.mirror!r}: must be a non-negative number (channel units, or None)")
         if self.max_miss is not None and not (np.isfinite(self.max_miss) and self.max_miss > 0):
             bad(f"max_miss={self.max_miss!r}: must be a positive number (channel units, or None)")
+        if self.scaling not in ("uniform", "keogh"):
+            bad(f"scaling={self.scaling!r}: use uniform or keogh")
+        if self.hmm_form not in ("free", "paper"):
+            bad(f"hmm_form={self.hmm_form!r}: use free or paper")
+        if self.sax_rank not in ("exact", "mindist"):
+            bad(f"sax_rank={self.sax_rank!r}: use exact or mindist")
         if self.bridge_idiom not in ("library", "performer"):
             bad(f"bridge_idiom={self.bridge_idiom!r}: use library or performer")
         if self.bounds not in (None, "auto"):
