@@ -3,6 +3,7 @@
     toonface curves info|convert|plot ...   (curves.cli)
     toonface stylize ...                    (stylize.cli)
     toonface evaluate ...                   (stylize.evaluate_cli)
+    toonface library build|info ...         (curves.library_cli)
     toonface render clips|sheet|compare|export-blend ...  (render.cli)
     toonface study run|simulate|schedule ... (study.cli)
     toonface analyze anova|posthoc|tables|figures ...   (analysis.cli)
@@ -24,6 +25,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "curves": ("curves.cli", "inspect, convert and plot curve files"),
     "stylize": ("stylize.cli", "stylize a mocap take against a database of hand-keyed curves"),
     "evaluate": ("stylize.evaluate_cli", "measure stylized outputs against the mocap and an artist library"),
+    "library": ("curves.library_cli", "build and inspect libraries of hand-keyed curves from Lottie faces"),
     "render": ("render.cli", "render clips, contact sheets and comparisons with headless Blender"),
     "study": ("study.cli", "run the rating experiment (real or simulated participants)"),
     "analyze": ("analysis.cli", "mixed ANOVA, Newman-Keuls, Tables 1-2 and figures"),

@@ -11,7 +11,14 @@ from hypothesis import strategies as st
 
 from common.errors import ToonfaceError
 from curves.formats import read_take
-from curves.formats.lottie import read_lottie
+from curves.formats.lottie import (
+    MIN_WEIGHT,
+    eased_curve,
+    is_expression,
+    lottie_layers,
+    read_lottie,
+    transform_curves,
+)
 
 NOTO = "noto-emoji-lottie"
 
@@ -157,3 +164,94 @@ def test_fuzzed_lottie_raises_only_toonface_error(tmp_path, k, fr):
         read_take(p)
     except ToonfaceError:
         pass
+
+
+def _bisect_ease(ox, oy, ix, iy, tau):
+    """Lottie's time ease written out: solve x(u) = tau by bisection, return y(u)."""
+    lo, hi = 0.0, 1.0
+    for _ in range(100):
+        u = 0.5 * (lo + hi)
+        x = 3 * (1 - u) ** 2 * u * ox + 3 * (1 - u) * u**2 * ix + u**3
+        lo, hi = (u, hi) if x < tau else (lo, u)
+    u = 0.5 * (lo + hi)
+    return 3 * (1 - u) ** 2 * u * oy + 3 * (1 - u) * u**2 * iy + u**3
+
+
+def test_every_ease_becomes_the_exact_tangent():
+    """o/i handles become weights o.x and 1 - i.x and slopes that put the handles where Lottie has them."""
+    rng = np.random.default_rng(13)
+    n = 60
+    times = np.cumsum(rng.uniform(0.5, 30, n)).round(2)
+    vals = rng.normal(0, 50, n)
+    eases = [
+        (rng.uniform(0, 1), rng.uniform(-0.6, 1.6), rng.uniform(0, 1), rng.uniform(-0.6, 1.6)) for _ in vals
+    ]
+    eases[3] = (0.0, 0.4, 1.0, 0.6)  # zero-length handles with a value offset (AE's vertical ease)
+    eases[4] = (1.0, 0.0, 0.0, 1.0)  # handles reaching the far key
+    kfs = [{"t": float(t), "s": [float(v)], "o": {"x": [e[0]], "y": [e[1]]}, "i": {"x": [e[2]], "y": [e[3]]}}
+           for t, v, e in zip(times, vals, eases, strict=True)]  # fmt: skip
+    curve = eased_curve("c", kfs, times.tolist(), vals.tolist(), "x.json")
+    left, right = curve.handles()
+    for j in range(n - 1):
+        ox, oy, ix, iy = eases[j]
+        d, dv = times[j + 1] - times[j], vals[j + 1] - vals[j]
+        k0, k1 = curve.keys[j], curve.keys[j + 1]
+        assert k0.interpolation == "bezier"
+        assert k0.out_weight == max(ox, MIN_WEIGHT) and k1.in_weight == max(1.0 - ix, MIN_WEIGHT)
+        # the handles sit at Lottie's control points (t + o.x D, v + o.y dv) and (t + i.x D, v + i.y dv)
+        np.testing.assert_allclose(
+            right[j], (times[j] + ox * d, vals[j] + oy * dv), rtol=0, atol=1e-9 * (1 + abs(dv))
+        )
+        np.testing.assert_allclose(
+            left[j + 1], (times[j] + ix * d, vals[j] + iy * dv), rtol=0, atol=1e-9 * (1 + abs(dv))
+        )
+        taus = np.linspace(0.01, 0.99, 9)
+        ref = [vals[j] + dv * _bisect_ease(ox, oy, ix, iy, tau) for tau in taus]
+        # with o.x = 1, i.x = 0 the time curve is flat mid-segment (x ~ (u - 1/2)^3): the rounding of
+        # frame times (~1e-14) moves u by its cube root there, so that segment gets a looser bound
+        tol = 1e-4 if j == 4 else 1e-7
+        np.testing.assert_allclose(curve.evaluate(times[j] + taus * d), ref, rtol=0, atol=tol * (1 + abs(dv)))
+
+
+def test_lottie_layers_resolve_parents_precompositions_and_time():
+    doc = {"fr": 30, "layers": [
+        {"nm": "Null", "ind": 1, "ks": {}},
+        {"nm": "face", "ind": 2, "parent": 1, "ty": 0, "refId": "pre", "st": 10, "sr": 2, "ks": {}},
+    ], "assets": [{"id": "pre", "layers": [
+        {"nm": "eyes", "ind": 1, "ks": {"o": {"a": 1, "k": [{"t": 0, "s": [100], "h": 1}, {"t": 5, "s": [0]}]}}},  # noqa: E501
+        {"nm": "eyes", "ind": 2, "parent": 1, "ks": {}},
+    ]}]}  # fmt: skip
+    layers = lottie_layers(doc, "p.json")
+    assert [ly.label for ly in layers] == ["Null", "face", "face/eyes", "face/eyes#2"]
+    assert [ly.parent for ly in layers] == [None, 0, None, 2]
+    assert [ly.container for ly in layers] == [None, None, 1, 1]
+    assert (layers[2].offset, layers[2].stretch) == (10.0, 2.0)
+    curves = transform_curves(layers[2], "p.json")
+    assert list(curves) == ["transform/opacity"]
+    assert curves["transform/opacity"].times.tolist() == [10.0, 20.0]  # 10 + 2 t
+    assert read_lottie_dict(doc)["face/eyes/transform/opacity"].keys == curves["transform/opacity"].keys
+
+
+def read_lottie_dict(doc):
+    return read_lottie("p.json", data=doc).curves
+
+
+def test_transform_curves_are_read_lotties(external):
+    for name in ("1f620.json", "1f624.json"):
+        path = external / NOTO / name
+        doc = json.loads(path.read_text())
+        full = read_lottie(path, data=doc).curves
+        for layer in lottie_layers(doc, path):
+            for sub, c in transform_curves(layer, path).items():
+                assert full[f"{layer.label}/{sub}"].keys == c.keys
+
+
+def test_expressions_are_counted_not_run(tmp_path):
+    doc = _one([{"t": 0, "s": [0]}, {"t": 4, "s": [10]}])
+    doc["layers"][0]["ks"]["r"]["x"] = "var $bm_rt; $bm_rt = time * 10;"
+    p = tmp_path / "e.json"
+    p.write_text(json.dumps(doc))
+    tk = read_take(p)
+    assert tk.meta["lottie"]["expressions_ignored"] == 1
+    assert tk["a/transform/rotation"].values.tolist() == [0.0, 10.0]
+    assert is_expression(doc["layers"][0]["ks"]["r"]) and not is_expression({"a": 0, "k": 1})
