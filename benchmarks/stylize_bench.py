@@ -34,7 +34,7 @@ sys.path.insert(0, str(REPO))
 
 from curves.formats import read_take  # noqa: E402
 from curves.model import Database  # noqa: E402
-from stylize.examples import load_database  # noqa: E402
+from stylize.synthetic import load_database  # noqa: E402
 from stylize.matchers import distance, hmm, sax  # noqa: E402
 from stylize.motion import motion_curve  # noqa: E402
 from stylize.pipeline import stylize  # noqa: E402
@@ -90,7 +90,7 @@ FRESH = """
 import sys, time
 c0 = time.process_time()
 sys.path.insert(0, {repo!r})
-from stylize.examples import load_database
+from stylize.synthetic import load_database
 from curves.formats import read_take
 from stylize.pipeline import stylize
 take, db = read_take({take!r}), load_database()

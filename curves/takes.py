@@ -14,6 +14,8 @@ import fnmatch
 from collections.abc import Iterable, Sequence
 from dataclasses import replace
 
+import numpy as np
+
 from common.errors import ToonfaceError
 from curves.model import Curve, Key, Take
 
@@ -89,6 +91,32 @@ def _end_key(c: Curve, t: float) -> Key:
     slope = (hi - lo) / (2 * h)
     interp = "linear" if all(k.interpolation == "linear" for k in c.keys) else "bezier"
     return Key(t, v, interp, slope, slope, tangent_type="free" if interp == "bezier" else "linear")
+
+
+def loop(take: Take, seconds: float) -> Take:
+    """The take played over and over from its first key to its last until ``seconds`` are filled.
+
+    Each repeat is shifted by the take's duration; where a repeat's first key
+    meets the previous one's last, the two become one key (the in side of the
+    last, the out side of the first), as an animator loops a cycle.
+    """
+    span = take.end - take.start
+    if span <= 0:
+        raise ToonfaceError(f"take {take.meta.get('source', '')!r} has no duration to loop")
+    repeats = int(np.ceil(seconds * take.fps / span))
+    curves = {}
+    for name, c in take.curves.items():
+        keys: list[Key] = []
+        for r in range(max(1, repeats)):
+            shift = r * span
+            for k in c.keys:
+                k = replace(k, time=k.time + shift)
+                if keys and abs(keys[-1].time - k.time) <= 1e-9:
+                    keys[-1] = replace(k, in_slope=keys[-1].in_slope, in_weight=keys[-1].in_weight)
+                elif not keys or k.time > keys[-1].time:
+                    keys.append(k)
+        curves[name] = Curve(name, keys)
+    return Take(curves, take.fps, take.rig, dict(take.meta, looped=repeats))
 
 
 def join(styled: Take, mocap: Take, kept: Sequence[str]) -> Take:

@@ -27,7 +27,7 @@ SCHEMA_FILE = Path(__file__).with_name("protocol.schema.json")
 
 
 class TakeSource(BaseModel):
-    """Where one take of the protocol comes from: a file, or a seeded generator."""
+    """Where one take of the protocol comes from: a file, a face of the default library, or a generator."""
 
     model_config = _STRICT
 
@@ -40,13 +40,18 @@ class TakeSource(BaseModel):
     generate: Literal["performance", "keyed"] | None = Field(
         default=None,
         description=(
-            "instead of a file: 'performance' = stylize.examples.performance_take (dense mocap stand-in), "
-            "'keyed' = stylize.examples.keyed_take (sparse hand-keyed style)"
+            "instead of a file: 'performance' = stylize.synthetic.performance_take (dense mocap stand-in), "
+            "'keyed' = stylize.synthetic.keyed_take (sparse hand-keyed style)"
         ),
+    )
+    face: str | None = Field(
+        default=None,
+        description="instead of a file: a face of the default Noto library by its file stem (e.g. 1f620), "
+        "looped to `seconds`; it is held out of the default database",
     )
     seed: int | None = Field(default=None, description="generator seed (with `generate`)")
     seconds: float | None = Field(
-        default=None, gt=0, description="generator length in seconds (with `generate`)"
+        default=None, gt=0, description="length in seconds (with `generate` or `face`)"
     )
     start: float = Field(
         default=0.0, ge=0, description="seconds to skip at the start of a file take (trim to the sentence)"
@@ -55,8 +60,10 @@ class TakeSource(BaseModel):
 
     @model_validator(mode="after")
     def _one_source(self) -> TakeSource:
-        if (self.file is None) == (self.generate is None):
-            raise ValueError("give exactly one of `file` or `generate`")
+        if sum(x is not None for x in (self.file, self.generate, self.face)) != 1:
+            raise ValueError("give exactly one of `file`, `face` or `generate`")
+        if self.face is not None and self.seconds is None:
+            raise ValueError("`face` needs `seconds` (the face is looped to that length)")
         if self.generate is not None and (self.seed is None or self.seconds is None):
             raise ValueError("`generate` needs `seed` and `seconds`")
         return self
@@ -69,7 +76,7 @@ class DatabaseConfig(BaseModel):
 
     files: list[str] = Field(
         default_factory=list,
-        description="take files of the database; empty = the embedded stylize.examples.load_database()",
+        description="take files of the database; empty = the embedded stylize.synthetic.load_database()",
     )
 
 

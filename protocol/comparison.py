@@ -30,10 +30,12 @@ MEASURES = ("keys", "rms", "max_dev", "style_distance", "coverage", "lr_asymmetr
 
 
 @functools.lru_cache(maxsize=4)
-def _library(files: tuple[str, ...]) -> StyleFeatures:
+def _library(files: tuple[str, ...], db: tuple[tuple[str, ...], tuple[str, ...]]) -> StyleFeatures:
+    """The library's style features: ``[comparison] library`` files, else the whole database."""
     from protocol.stylize_stage import load_database
+    from stylize.database import read_database
 
-    return style_features(load_database(files).takes)
+    return style_features((read_database(files) if files else load_database(db[0])).takes)
 
 
 def comparison_job(job: tuple[Any, ...]) -> list[dict[str, Any]]:
@@ -45,8 +47,8 @@ def comparison_job(job: tuple[Any, ...]) -> list[dict[str, Any]]:
     mains = {m: (t, Report.model_validate(r)) for m, (t, r) in mains.items()}
     rows = compare_take(
         take,
-        load_database(db_files),
-        _library(tuple(lib_files) or db_files),
+        load_database(*db_files),
+        _library(tuple(lib_files), db_files),
         params,
         baselines=baselines,
         sweep=sweep,

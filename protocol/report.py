@@ -105,7 +105,7 @@ def _simulated(ctx: RunContext, polish: dict[str, Any], audio: list[dict[str, An
     )
     takes = ", ".join(f"{t.emotion} {t.example}: {t.file or t.generate + ' generator'}" for t in c.mocap)
     s.p(
-        "Mocap takes: " + takes + ". Generated takes come from stylize.examples (a documented, seeded "
+        "Mocap takes: " + takes + ". Generated takes come from stylize.synthetic (a documented, seeded "
         "stand-in for recorded mocap and a studio's hand-keyed library), not from people."
     )
     silent = [a["emotion"] for a in audio if a["source"] == "silence"]

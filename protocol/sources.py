@@ -16,8 +16,21 @@ __all__ = ["load_take_source"]
 
 
 def load_take_source(source, base: Path, fps_hint: float = 60.0) -> Take:  # source: TakeSource
-    """Read a take file or call the named generator (curves.formats / stylize.examples)."""
-    if source.file is not None:
+    """Read a take file, a face of the default library (looped), or call the named generator."""
+    if source.face is not None:
+        from curves.takes import loop
+        from stylize.database import CREDIT, default_database
+
+        faces = {Path(str(t.meta.get("source", ""))).stem: t for t in default_database().takes}
+        if source.face not in faces:
+            raise ToonfaceError(
+                f"{source.emotion} example {source.example}: the default library has no face "
+                f"{source.face!r} (it has {', '.join(sorted(faces)[:6])}, ...)"
+            )
+        take = loop(faces[source.face], source.seconds)
+        take.meta["source"] = f"Noto face {source.face} (curves/mappings/noto-arkit-library.json)"
+        take.meta.setdefault("credit", CREDIT)
+    elif source.file is not None:
         from curves.formats import read_take
 
         path = Path(source.file)
@@ -29,13 +42,13 @@ def load_take_source(source, base: Path, fps_hint: float = 60.0) -> Take:  # sou
         take = read_take(path)
         take.meta.setdefault("source", str(path.name))
     else:
-        from stylize import examples
+        from stylize import synthetic
 
         if source.generate == "performance":
-            take = examples.performance_take(source.emotion, source.seed, source.seconds)
+            take = synthetic.performance_take(source.emotion, source.seed, source.seconds)
         else:
-            take = examples.keyed_take(source.emotion, source.seed, source.seconds)
-        take.meta.setdefault("source", f"stylize.examples.{source.generate}_take(seed={source.seed})")
+            take = synthetic.keyed_take(source.emotion, source.seed, source.seconds)
+        take.meta.setdefault("source", f"stylize.synthetic.{source.generate}_take(seed={source.seed})")
     take.meta["emotion"] = source.emotion
     take.meta["example"] = source.example
     if source.credit:

@@ -46,20 +46,18 @@ def clip_id(emotion: str, condition: str, example: int) -> str:
 
 
 @functools.lru_cache(maxsize=4)
-def load_database(files: tuple[str, ...]) -> Database:
-    """The config's database files, or the embedded example database when none are named."""
+def load_database(files: tuple[str, ...], exclude: tuple[str, ...] = ()) -> Database:
+    """The config's database files, or the default library (the Noto faces) without the ``exclude`` faces."""
+    from stylize.database import default_database, excluded, read_database
+
     if not files:
-        from stylize.examples import load_database as embedded
+        return Database(excluded(default_database().takes, exclude))
+    return read_database(files, exclude)
 
-        return embedded()
-    from curves.formats import read_take
 
-    takes = []
-    for f in files:
-        if not Path(f).is_file():
-            raise ToonfaceError("database take not found", path=f)
-        takes.append(read_take(f))
-    return Database(takes)
+def held_out(c: Any) -> tuple[str, ...]:
+    """The library faces the artist clips use: held out of the database the matchers search."""
+    return tuple(s.face for s in c.artist if s.face is not None)
 
 
 def report_dict(report: Any) -> dict[str, Any]:
@@ -78,12 +76,12 @@ def report_dict(report: Any) -> dict[str, Any]:
     raise TypeError(f"cannot turn a {type(report).__name__} into report JSON")
 
 
-def stylize_job(job: tuple[Take, tuple[str, ...], str, dict[str, Any], str]) -> tuple[Take, dict[str, Any]]:
+def stylize_job(job: tuple[Any, ...]) -> tuple[Take, dict[str, Any]]:
     """One (mocap take, method) job: stylize the take's stylized channels against the database."""
     from stylize.pipeline import stylize
 
     take, db_files, method, params, name = job
-    result, report = stylize(take, load_database(db_files), method=method, **params)
+    result, report = stylize(take, load_database(*db_files), method=method, **params)
     rep = report_dict(report)
     rep["take"] = name
     return result, rep
@@ -236,7 +234,7 @@ def _stylize_all(ctx: RunContext, mocap: dict[tuple[str, int], Take], methods: l
                  kept_of: dict[tuple[str, int], list[str]]) -> Styled:  # fmt: skip
     """Every (mocap take, method) job on the executor; results joined with the mocap's kept channels."""
     c = ctx.config
-    db_files = tuple(str(ctx.resolve(f)) for f in c.database.files)
+    db_files = (tuple(str(ctx.resolve(f)) for f in c.database.files), held_out(c))
     jobs, keys = [], []
     for (emo, ex), take in sorted(mocap.items()):
         sty = [ch for ch in take.channels if ch not in kept_of[(emo, ex)]]
@@ -361,9 +359,10 @@ def _compare(ctx: RunContext, work: Path, mocap: dict[tuple[str, int], Take], st
              methods: list[str], kept_of: dict[tuple[str, int], list[str]]) -> None:  # fmt: skip
     """Every matcher beside the baselines at its key count, per take (:mod:`protocol.comparison`)."""
     from protocol.comparison import comparison_job, mains_of, write_comparison
+    from stylize.database import DEFAULT_NAME
 
     c = ctx.config
-    db_files = tuple(str(ctx.resolve(f)) for f in c.database.files)
+    db_files = (tuple(str(ctx.resolve(f)) for f in c.database.files), held_out(c))
     lib_files = tuple(str(ctx.resolve(f)) for f in c.comparison.library)
     jobs = []
     if c.comparison.baselines or c.comparison.sweep:
@@ -378,7 +377,7 @@ def _compare(ctx: RunContext, work: Path, mocap: dict[tuple[str, int], Take], st
             jobs.append((take.subset(sty), db_files, lib_files, params, tuple(c.comparison.baselines),
                          tuple(c.comparison.sweep), mains, clip_id(emo, "mocap", ex)))  # fmt: skip
     results = map_ordered(ctx.executor, comparison_job, jobs, desc="compare", progress=ctx.progress)
-    library = list(lib_files) or list(db_files) or ["<embedded example database>"]
+    library = list(lib_files) or list(db_files[0]) or [DEFAULT_NAME]
     write_comparison(work, [r for rows in results for r in rows], library)
 
 

@@ -17,7 +17,6 @@ from pathlib import Path
 from common.atomic import atomic_write
 from common.cli import Parser, default_jobs
 from common.errors import ToonfaceError
-from curves.model import Database
 from curves.options import add_reader_options, read_with_options
 from data_schema.names import METHODS
 from data_schema.report import Report
@@ -50,7 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--database",
         nargs="+",
         metavar="FILE",
-        help="example takes (hand-keyed); default: the embedded example database",
+        help="library files (toonface library build) or hand-keyed take files; default: the Noto faces",
     )
     ap.add_argument(
         "--method",
@@ -146,7 +145,12 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--smooth-frames", type=int, default=d.smooth_frames)
     g.add_argument("--emotion", help="use only examples of this emotion")
     g.add_argument("--any-channel", action="store_true", help="match every example curve on every channel")
-    g.add_argument("--skip-short", action="store_true", help="skip example curves with fewer than k keys")
+    g.add_argument(
+        "--skip-short",
+        action=argparse.BooleanOptionalAction,
+        default=d.skip_short,
+        help="skip example curves with fewer than k keys (--no-skip-short: refuse them)",
+    )
     g.add_argument("--offset", choices=("mean", "start", "none"), default=d.offset, help="distance only")
     g.add_argument("--alphabet", type=int, default=d.alphabet, help="SAX alphabet size (3..10)")
     g.add_argument("--paa", "-w", type=int, default=d.paa, help="SAX PAA segments w")
@@ -167,8 +171,8 @@ def keys_like(path: str | Path) -> dict[str, int]:
 
 def main(argv: list[str] | None = None) -> int:
     """``toonface stylize ...`` (``argv`` after the word ``stylize``)."""
-    from curves.formats import WRITE_EXTENSIONS, read_take, write_take
-    from stylize import examples
+    from curves.formats import WRITE_EXTENSIONS, write_take
+    from stylize.database import DEFAULT_NAME, default_database, read_database
 
     args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
     outs = [Path(args.out)] + [Path(x) for x in (args.report, args.plot) if x]
@@ -188,11 +192,11 @@ def main(argv: list[str] | None = None) -> int:
     Params(**params).validate()  # before reading anything
     take = read_with_options(args.take, args)
     if args.database:
-        database = Database([read_take(f) for f in args.database])
+        database = read_database(args.database)
         names = list(args.database)
     else:
-        database = examples.load_database()
-        names = [examples.NAME]
+        database = default_database()
+        names = [DEFAULT_NAME]
     out, report = stylize(
         take, database, args.method, take_name=args.take, database_names=names, jobs=args.jobs, **params
     )

@@ -36,7 +36,7 @@ KEY_TOLERANCE = 0.05  # "equal key count": within 5 %
 
 
 def bridge_at_keys(
-    take: Take, database: Database, target: int, params: Mapping[str, Any], steps: int = 14
+    take: Take, database: Database, target: int, params: Mapping[str, Any], steps: int = 10
 ) -> tuple[Take, Report]:
     """``bridge`` with the gap tolerance whose key count is nearest ``target`` (bisection in log)."""
     lo, hi = math.log(1e-3), math.log(2.0)
@@ -47,7 +47,7 @@ def bridge_at_keys(
         keys = out[1].total.keys_out
         if best is None or abs(keys - target) < abs(best[0] - target):
             best = (keys, out)
-        if abs(keys - target) <= KEY_TOLERANCE * target / 4:
+        if abs(keys - target) <= KEY_TOLERANCE * target / 2:
             break
         if keys > target:  # too many keys: allow more deviation
             lo = mid

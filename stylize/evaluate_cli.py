@@ -6,7 +6,7 @@ before the options: ``toonface evaluate OUTPUT... --mocap TAKE --library FILE...
 Measures every output against the mocap take it came from and an artist
 library (:mod:`stylize.evaluate`): a table on stdout, or the JSON of
 :mod:`data_schema.evaluate` with ``--json`` (to a file with ``--out``).
-Without ``--library`` the embedded example database is the library.
+Without ``--library`` the default library (the Noto faces, :mod:`stylize.database`) is the library.
 ``tests/test_evaluate.py`` runs it.
 """
 
@@ -30,7 +30,7 @@ def build_parser() -> Parser:
     )
     p.add_argument("--mocap", required=True, help="the mocap take the outputs were made from")
     add_reader_options(p)
-    p.add_argument("--library", nargs="+", metavar="FILE", help="artist library takes (default: embedded)")
+    p.add_argument("--library", nargs="+", metavar="FILE", help="library or take files (default: Noto faces)")
     p.add_argument("outputs", nargs="*", metavar="OUTPUT", help="stylized takes (any readable format)")
     p.add_argument("--json", action="store_true", help="print the JSON instead of the table")
     p.add_argument("--out", type=Path, help="write the JSON here instead of printing it")
@@ -72,7 +72,7 @@ def table(ev: Evaluation) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     from curves.formats import read_take
-    from stylize import examples
+    from stylize.database import DEFAULT_NAME, default_database, read_database
     from stylize.evaluate import evaluate_outputs
 
     parser = build_parser()
@@ -83,11 +83,11 @@ def main(argv: list[str] | None = None) -> int:
         raise ToonfaceError("output folder does not exist", path=args.out.parent)
     mocap = read_with_options(args.mocap, args)
     if args.library:
-        library = [read_take(f) for f in args.library]
+        library = read_database(args.library).takes
         names = list(args.library)
     else:
-        library = examples.load_database().takes
-        names = [examples.NAME]
+        library = default_database().takes
+        names = [DEFAULT_NAME]
     outputs = [(f, read_take(f)) for f in args.outputs]
     ev = evaluate_outputs(mocap, library, outputs, args.mocap, names)
     if args.out is not None:

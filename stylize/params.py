@@ -39,7 +39,8 @@ class Params:
     (Savitzky-Golay window for join values/tangents and HMM features; 0 =
     raw), ``emotion`` (use only examples of this emotion), ``any_channel``
     (match every example curve against every channel), ``skip_short``
-    (skip example curves with fewer than k keys rather than fail),
+    (skip example curves with fewer than k keys, the default: a real
+    library has short curves; False refuses them),
     ``couple`` (groups of channels sharing key times, or "auto"), ``bounds``
     ("auto" keeps blendshape keys within [0, 1], None), ``reject`` (drop a
     match whose warped keys stray more than this fraction of the range, RMS)
@@ -86,7 +87,7 @@ class Params:
     smooth_frames: int = 7
     emotion: str | None = None
     any_channel: bool = False
-    skip_short: bool = False
+    skip_short: bool = True
     couple: tuple[str, ...] = ("auto",)
     offset: str = "mean"
     alphabet: int = 5

@@ -121,7 +121,12 @@ def curve_steps(
         spans = span_table(segments, fps, scales)  # every segment's span at every scale, once
         shortest = spans[:, list(scales).index(min(scales))]
     if method == "sax" and segments:
-        _check_paa(segments, shortest, min(scales), params.paa)
+        fits = shortest + 1 >= params.paa
+        if params.skip_short and fits.any():  # segments too short for w PAA segments are left out
+            segments = [sg for sg, ok in zip(segments, fits, strict=True) if ok]
+            spans, shortest = spans[fits], shortest[fits]
+        else:  # none fits, or short segments are refused: name the shortest
+            _check_paa(segments, shortest, min(scales), params.paa)
     if segments:
         cov = Coverage(motion.n, threshold=float(params.threshold), search=params.search)
         tables: dict = {}

@@ -11,7 +11,7 @@ from common.errors import ToonfaceError, run_cli
 from curves.formats import read_take, write_take
 from curves.model import Curve, Take
 from stylize.baselines.cartoon import cartoon_curve
-from stylize.examples import load_database, performance_take
+from stylize.synthetic import load_database, performance_take
 from stylize.pipeline import stylize
 
 CHANNELS = ["browDownLeft", "browDownRight", "jawOpen", "eyeBlinkLeft", "mouthSmileLeft"]

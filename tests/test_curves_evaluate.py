@@ -4,7 +4,7 @@ import numpy as np
 
 from curves.evaluate import evaluate_curves
 from curves.model import Curve, Key
-from stylize.examples import keyed_take
+from stylize.synthetic import keyed_take
 
 
 def test_same_values_as_evaluate_to_the_bit():

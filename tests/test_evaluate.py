@@ -13,7 +13,7 @@ from curves.model import Curve, Take
 from data_schema.evaluate import SCHEMA_PATH, Evaluation, evaluate_json_schema
 from protocol.cli import main as toonface
 from stylize.evaluate import evaluate_outputs, jitter, lr_excess
-from stylize.examples import keyed_take, load_database
+from stylize.synthetic import keyed_take, load_database
 
 T = np.arange(61.0)
 

@@ -1,4 +1,4 @@
-"""The embedded default data: the real take and its credit, held-out artist takes, the stylize stage."""
+"""The default data: the real take and its credit, held-out real artist faces, the take operations."""
 
 from __future__ import annotations
 
@@ -32,16 +32,38 @@ def test_the_real_take_reads_as_anger_after_the_cut():
     assert abs(take.duration - cfg.render.seconds) < 1 / take.fps
 
 
-def test_artist_and_mocap_seeds_are_held_out_of_the_database():
-    from stylize import examples
+def test_the_artist_clips_are_real_faces_held_out_of_the_database():
+    from protocol.stylize_stage import held_out, load_database
 
-    cfg, _, _ = load_config(None)
-    db_seeds = {int(t.meta["seed"]) for t in examples.load_database().takes}
-    artist = {t.seed for t in cfg.artist}
-    # performance_take(seed) animates an underlying keyed take of seed + 7919 (stylize/examples/generator.py)
+    cfg, _, base = load_config(None)
+    faces = held_out(cfg)
+    assert len(faces) == len(cfg.artist) == 4 and not cfg.database.files
+    searched = {str(t.meta["source"]) for t in load_database((), faces).takes}
+    assert len(searched) == 98 - 4 and not {f"{f}.json" for f in faces} & searched
+    for src in cfg.artist:
+        take = load_take_source(src, base)
+        assert take.meta["emotion"] == src.emotion and "CC BY 4.0" in take.meta["credit"]
+        assert take.duration >= src.seconds - 1 / take.fps  # looped to the clip's length
+        assert {"eyeBlinkLeft", "browDownLeft"} & set(take.channels)
+    # the performance stand-ins come from seeds the synthetic database does not use
+    from stylize import synthetic
+
+    db_seeds = {int(t.meta["seed"]) for t in synthetic.load_database().takes}
     performance_bases = {t.seed + 7919 for t in cfg.mocap if t.generate == "performance"}
-    assert not artist & db_seeds and not performance_bases & db_seeds
-    assert not artist & performance_bases  # an artist clip is not the mocap's own underlying animation
+    assert not performance_bases & db_seeds
+
+
+def test_a_loop_repeats_the_cycle_with_one_key_at_each_seam():
+    from curves.model import Curve, Key, Take
+    from curves.takes import loop
+
+    c = Curve("x", [Key(0.0, 0.0, "bezier", 0.0, 1.0), Key(10.0, 1.0, "bezier", -1.0, 0.0), Key(20.0, 0.0)])
+    out = loop(Take({"x": c}, 30.0), 2.0)["x"]
+    assert out.times.tolist() == [0, 10, 20, 30, 40, 50, 60]
+    seam = out.keys[2]
+    assert seam.in_slope == c.keys[-1].in_slope and seam.out_slope == c.keys[0].out_slope
+    t = np.linspace(0, 20, 41)
+    assert np.allclose(out.evaluate(t + 20), c.evaluate(t), atol=1e-12)
 
 
 def test_cut_keeps_dense_curves_exact():

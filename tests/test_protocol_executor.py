@@ -52,7 +52,7 @@ def test_dask_cluster_gives_the_same_stylized_takes_as_local(tmp_path):
     distributed = pytest.importorskip("distributed")
     from curves.formats import write_take
     from protocol.stylize_stage import stylize_job
-    from stylize.examples.generator import keyed_take, performance_take
+    from stylize.synthetic.generator import keyed_take, performance_take
 
     channels = ["browDownLeft", "noseSneerLeft", "headPitch"]
     db_files = []

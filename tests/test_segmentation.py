@@ -7,7 +7,7 @@ import pytest
 
 from common.errors import ToonfaceError
 from curves.model import Curve, Database, Key
-from stylize.examples import keyed_take
+from stylize.synthetic import keyed_take
 from stylize.segmentation import ExampleSegment, curve_table, sample_curve, segment_curve, segment_dictionary
 
 

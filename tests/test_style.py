@@ -9,7 +9,7 @@ import pytest
 
 from curves.formats import read_take
 from curves.model import Curve, Take
-from stylize.examples import load_database
+from stylize.synthetic import load_database
 from stylize.style import FEATURES, ks_statistic, style_distance, style_features
 from tests.naive import style as naive
 

@@ -9,8 +9,8 @@ import pytest
 
 from curves.formats import read_take, write_take
 from data_schema.report import Report
-from stylize.examples import load_database
 from stylize.pipeline import stylize
+from stylize.synthetic import load_database
 from tests.test_warping import assert_c1_at
 
 TAKE = "livelinkface-jmtechart/MySlate_3_Jason_Millers_iPhone.csv"
@@ -120,7 +120,7 @@ def test_a_paa_too_large_names_the_first_shortest_segment(real_take, database):
         m = sg.span_frames(sub.fps, min(scales)) + 1
         paa = m + 1
         with pytest.raises(ToonfaceError, match=f"segment {sg.first}[.][.]{sg.last} .* [(]{m} samples"):
-            stylize(sub, database, "sax", scales=scales, paa=paa)
+            stylize(sub, database, "sax", scales=scales, paa=paa, skip_short=False)
 
 
 def test_matcher_refuses_unknown_parameter(real_take):
@@ -139,7 +139,8 @@ def test_matcher_refuses_unknown_parameter(real_take):
         MATCHERS["sax"](motion, [], free=np.ones(motion.n - 1, bool))
     # what the pipeline passes is exactly what each method declares
     p = Params().resolved("hmm")
-    assert set(MATCHERS["hmm"].keywords(p)) == {"band", "hmm_step", "feature_frames", "lam", "threshold"}
+    assert set(MATCHERS["hmm"].keywords(p)) == set(MATCHERS["hmm"].parameters)
+    assert {"band", "hmm_step", "feature_frames", "lam", "threshold"} <= set(MATCHERS["hmm"].parameters)
     assert set(MATCHERS["distance"].keywords(p, free=np.ones(3, bool))) == {"offset", "free"}
     assert set(MATCHERS) == {"distance", "sax", "hmm"}
 

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from curves.formats import read_take
-from stylize.examples import load_database
+from stylize.synthetic import load_database
 from stylize.pipeline import stylize
 
 pytestmark = pytest.mark.blender

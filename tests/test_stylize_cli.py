@@ -14,8 +14,9 @@ from curves.formats import read_take, write_take
 from curves.model import Curve, Key, Take
 from data_schema.report import SCHEMA_PATH, Report, report_json_schema
 from stylize.cli import main as main_stylize
-from stylize.examples import load_database, performance_take
+from stylize.database import DEFAULT_NAME
 from stylize.pipeline import stylize
+from stylize.synthetic import load_database, performance_take
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -61,7 +62,7 @@ def test_cli_writes_take_report_and_plot(small_take, tmp_path, capsys):
     back = read_take(out)
     assert back.channels == read_take(small_take).channels
     report = Report.model_validate(json.loads(rep.read_text()))
-    assert report.schema_ == "toonface.report/1" and report.database == ["<embedded example database>"]
+    assert report.schema_ == "toonface.report/1" and report.database == [DEFAULT_NAME]
     assert report.total.keys_out == back.key_count
     assert png.stat().st_size > 1000
     assert list(back["browDownLeft"].times) == list(back["browDownRight"].times)
@@ -127,11 +128,14 @@ def _bad_cases(tmp_path, small_take):
         ),
         "empty database": (["--take", small_take, "--database", _write(tmp_path, "e.json", empty)], "empty"),
         "segment shorter than k": (
-            ["--take", small_take, "--database", _write(tmp_path, "s.json", short)],
+            ["--take", small_take, "--no-skip-short", "--database", _write(tmp_path, "s.json", short)],
             "fewer than k=3",
         ),
         "alphabet": (["--take", small_take, "--method", "sax", "--alphabet", "11"], "alphabet"),
-        "w larger than a segment": (["--take", small_take, "--method", "sax", "--paa", "40"], "paa=40"),
+        "w larger than a segment": (
+            ["--take", small_take, "--method", "sax", "--paa", "40", "--no-skip-short"],
+            "paa=40",
+        ),
         "k": (["--take", small_take, "-k", "1"], "k=1"),
         "scales": (["--take", small_take, "--scales", "0", "1"], "scales"),
         "method": (["--take", small_take, "--method", "dtw"], "invalid choice"),

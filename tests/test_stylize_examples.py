@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from common.errors import ToonfaceError
-from stylize.examples import CHANNELS, EMOTIONS, build_database, keyed_take, load_database, performance_take
-from stylize.examples.generator import ROTATIONS
+from stylize.synthetic import CHANNELS, EMOTIONS, build_database, keyed_take, load_database, performance_take
+from stylize.synthetic.generator import ROTATIONS
 
 
 def test_channels_are_the_live_link_header_in_arkit_names(external):

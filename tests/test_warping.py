@@ -8,7 +8,7 @@ import pytest
 from curves.model import Curve
 from stylize.bridging import bridge_gap
 from stylize.coverage import cover
-from stylize.examples import keyed_take, performance_take
+from stylize.synthetic import keyed_take, performance_take
 from stylize.matchers import distance
 from stylize.motion import motion_curve
 from stylize.queries import make_queries

@@ -55,7 +55,7 @@ def pose_take() -> Take:
 
 
 def main() -> int:
-    from stylize.examples import load_database  # the embedded hand-keyed examples
+    from stylize.synthetic import load_database  # the embedded hand-keyed examples
     from stylize.pipeline import stylize
 
     with tempfile.TemporaryDirectory() as tmp:

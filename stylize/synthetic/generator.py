@@ -314,7 +314,7 @@ def keyed_take(
     meta = {
         "emotion": emotion,
         "name": f"example-{emotion}-{seed}",
-        "generator": "stylize.examples",
+        "generator": "stylize.synthetic",
         "seed": int(seed),
         "kind": "keyed",
     }
@@ -344,7 +344,7 @@ def performance_take(emotion: str, seed: int, seconds: float, fps: float = 60) -
     meta = {
         "emotion": emotion,
         "name": f"performance-{emotion}-{seed}",
-        "generator": "stylize.examples",
+        "generator": "stylize.synthetic",
         "seed": int(seed),
         "kind": "performance",
     }

@@ -1,10 +1,13 @@
-"""The embedded example database: a stand-in for a studio's library of hand-keyed curves.
+"""Synthetic stand-ins, for tests and for the default protocol's mocap stand-ins: not an artist's keys.
 
-``load_database()`` returns the two example takes shipped beside this module
+The default database is real (:mod:`stylize.database`: the Noto faces).  This
+seeded generator stays for what needs material whose every property is known:
+the tests, and the default protocol's "mocap" takes other than the Live Link
+one.  ``load_database()`` returns the two synthetic takes shipped beside this module
 (``anger.json`` and ``happiness.json``: 30 s each at 30 fps, one minute in
 all, like the paper's commissioned database), on the ARKit channel names of
 a Live Link Face take.  They are made by the seeded generator
-:mod:`stylize.examples.generator` (``python -m stylize.examples`` rewrites
+:mod:`stylize.synthetic.generator` (``python -m stylize.synthetic`` rewrites
 them); its :func:`keyed_take` and :func:`performance_take` make held-out
 material with other seeds.  See README.md here: these are *not* an
 artist's keys.
@@ -15,7 +18,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from curves.model import Database, Take
-from stylize.examples.generator import CHANNELS, EMOTIONS, keyed_take, performance_take
+from stylize.synthetic.generator import CHANNELS, EMOTIONS, keyed_take, performance_take
 
 __all__ = [
     "CHANNELS",
@@ -31,7 +34,7 @@ HERE = Path(__file__).resolve().parent
 SEED = 2017
 SECONDS = 30.0
 DATABASE_FILES: dict[str, Path] = {e: HERE / f"{e}.json" for e in EMOTIONS}
-NAME = "<embedded example database>"
+NAME = "<synthetic example database>"
 
 
 def build_database() -> list[Take]:
@@ -40,7 +43,7 @@ def build_database() -> list[Take]:
 
 
 def load_database() -> Database:
-    """The embedded example database (anger and happiness, 30 s each, ARKit channels)."""
+    """The synthetic example database (anger and happiness, 30 s each, ARKit channels): for tests."""
     from curves.formats import read_take
 
     return Database([read_take(DATABASE_FILES[e]) for e in EMOTIONS])
