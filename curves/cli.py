@@ -21,18 +21,44 @@ from common.errors import ToonfaceError
 from curves.model import Take
 from curves.options import add_reader_options, read_with_options
 
-__all__ = ["main", "take_summary"]
+__all__ = ["main", "stored_keys", "take_summary"]
 
 
-def take_summary(take: Take) -> dict[str, Any]:
-    """What ``curves info`` prints, as a dict (stable keys)."""
+def stored_keys(path: str | Path, take: Take) -> dict[str, int]:
+    """Per channel, the keys the file itself stores.
+
+    For glTF (``.gltf``/``.glb``/``.vrma``) that is the samples of the
+    channel's sampler as the reader counted them, not the exact keys it may
+    restore from the file's extras; for the other formats the keys read.
+    """
+    gltf = take.meta.get("gltf") if Path(path).suffix.lower() in (".gltf", ".glb", ".vrma") else None
+    chans = gltf.get("channels", {}) if isinstance(gltf, dict) else {}
+    return {
+        name: int(chans[name]["keys"])
+        if isinstance(chans.get(name), dict) and "keys" in chans[name]
+        else len(c)
+        for name, c in take.curves.items()
+    }
+
+
+def take_summary(take: Take, stored: dict[str, int] | None = None) -> dict[str, Any]:
+    """What ``curves info`` prints, as a dict (stable keys).
+
+    ``keys`` (total and per channel) are the keys the file stores
+    (``stored``, from :func:`stored_keys`; default: the keys read), and
+    ``keys_read`` the keys of the take as read, which differ where a glTF
+    file's extras restore a curve's exact keys (``tests/test_curves_cli.py``,
+    ``test_info_counts_the_keys_the_file_stores``).
+    """
+    stored = stored or {name: len(c) for name, c in take.curves.items()}
     chans = []
     for name, c in take.curves.items():
         interp = sorted({k.interpolation for k in c.keys[:-1]}) or ["-"]
         chans.append(
             {
                 "channel": name,
-                "keys": len(c),
+                "keys": stored.get(name, len(c)),
+                "keys_read": len(c),
                 "interpolation": "/".join(interp),
                 "start": c.start,
                 "end": c.end,
@@ -47,7 +73,8 @@ def take_summary(take: Take) -> dict[str, Any]:
         "start_frame": take.start,
         "end_frame": take.end,
         "duration_s": take.duration,
-        "keys": take.key_count,
+        "keys": sum(ch["keys"] for ch in chans),
+        "keys_read": take.key_count,
         "filled_frames": take.filled_frames,
         "rig": take.rig,
         "per_channel": chans,
@@ -56,15 +83,20 @@ def take_summary(take: Take) -> dict[str, Any]:
 
 def _info(args: argparse.Namespace) -> int:
     take = read_with_options(args.file, args)
-    s = take_summary(take)
+    s = take_summary(take, stored_keys(args.file, take))
     if args.json:
         print(json.dumps({"file": args.file, **s}, indent=1))
         return 0
     filled = take.meta.get("filled_at", [])
     line = (
         f"{args.file}: {s['format']}, {s['channels']} channels at {s['fps']:g} fps, "
-        f"frames {s['start_frame']:g}-{s['end_frame']:g} ({s['duration_s']:.3f} s), {s['keys']} keys, "
-        f"{s['filled_frames']} filled frame{'s' if s['filled_frames'] != 1 else ''}"
+        f"frames {s['start_frame']:g}-{s['end_frame']:g} ({s['duration_s']:.3f} s), {s['keys']} keys"
+        + (
+            f" in the file ({s['keys_read']} exact keys kept in its extras)"
+            if s["keys"] != s["keys_read"]
+            else ""
+        )
+        + f", {s['filled_frames']} filled frame{'s' if s['filled_frames'] != 1 else ''}"
     )
     if filled:
         line += f" (at {', '.join(str(f) for f in filled[:8])}{' ...' if len(filled) > 8 else ''})"
@@ -103,8 +135,15 @@ def _convert(args: argparse.Namespace) -> int:
     from curves.formats import WRITE_EXTENSIONS, write_take
 
     out = _check_output(args.out, WRITE_EXTENSIONS, "curve format")
+    kw: dict[str, Any] = {}
+    if args.node is not None:
+        from curves.formats.maya_write import check_node
+
+        if out.suffix.lower() != ".anim":
+            raise ToonfaceError("--node applies to Maya .anim output only", path=out)
+        kw["node"] = check_node(args.node, out)  # before reading anything
     take = read_with_options(args.input, args)
-    write_take(take, out)
+    write_take(take, out, **kw)
     print(f"{args.input} -> {out}: {len(take.curves)} channels, {take.key_count} keys at {take.fps:g} fps")
     return 0
 
@@ -135,6 +174,7 @@ def _curves_parser() -> Parser:
     conv = sub.add_parser("convert", help="convert between formats (by extension)")
     conv.add_argument("input")
     conv.add_argument("out")
+    conv.add_argument("--node", help="Maya .anim: the node every curve is addressed to (default: the rig)")
     add_reader_options(conv)
     plot = sub.add_parser("plot", help="plot curves with their keys and handles (PNG/SVG/PDF)")
     plot.add_argument("files", nargs="+", help="one or more curve files, overlaid")

@@ -168,7 +168,9 @@ class PolishConfig(BaseModel):
         default=1.15, ge=0.5, le=2.0, description="scale of each key's deviation from the curve's rest value"
     )
     value_range: tuple[float, float] | None = Field(
-        default=(0.0, 1.0), description="clamp blendshape values into this range (None: no clamp)"
+        default=(0.0, 1.0),
+        description="None: no clamp; otherwise each polished channel is clamped to the range its mocap spans "
+        "(a signed rotation keeps its sign; the bounds given here are not used)",
     )
 
 

@@ -101,7 +101,8 @@ def _simulated(ctx: RunContext, polish: dict[str, Any], audio: list[dict[str, An
         "The refined clips of experiment 2 were not polished by an animator (the paper: a professional "
         "animator, about 30 minutes per clip). They are stand-ins made by toonface's deterministic polish "
         f"step (stylize/polish.py: merge crowded keys, simplify, push poses x{c.polish.exaggeration}, flat "
-        f"extremes, clamp), applied to the {c.polish.choose.replace('_', ' ')} results: {refined}."
+        "extremes, clamp to each channel's mocap range), applied to the "
+        f"{c.polish.choose.replace('_', ' ')} results: {refined}."
     )
     takes = ", ".join(f"{t.emotion} {t.example}: {t.file or t.generate + ' generator'}" for t in c.mocap)
     s.p(

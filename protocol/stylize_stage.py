@@ -254,7 +254,7 @@ def _stylize_all(ctx: RunContext, mocap: dict[tuple[str, int], Take], methods: l
 
 
 def _refined(ctx: RunContext, styled: Styled, kept_of: dict[tuple[str, int], list[str]],
-             clips: _ClipWriter) -> list[dict[str, Any]]:  # fmt: skip
+             clips: _ClipWriter, mocap: dict[tuple[str, int], Take]) -> list[dict[str, Any]]:  # fmt: skip
     """The refined takes: refined example k of a method and emotion polishes its k-th best result."""
     c = ctx.config
     polished = []
@@ -279,7 +279,9 @@ def _refined(ctx: RunContext, styled: Styled, kept_of: dict[tuple[str, int], lis
         src_ex = cands[r.example - 1]
         src_id = clip_id(r.emotion, method, src_ex)
         base_take = styled[(r.emotion, src_ex, method)][0]
-        ref = polish_take(base_take, c.polish, keep=kept_of[(r.emotion, src_ex)])
+        ref = polish_take(
+            base_take, c.polish, keep=kept_of[(r.emotion, src_ex)], source=mocap[(r.emotion, src_ex)]
+        )
         ref.meta.update(condition=r.condition, example=r.example, refined_from=src_id)
         clips.add(ref, r.emotion, r.condition, r.example, f"stylize.polish of {src_id}", polished_from=src_id)
         polished.append(
@@ -342,7 +344,7 @@ def run_stylize(ctx: RunContext, work: Path) -> None:
             sty, _ = split_channels(art, c.channels.stylized, [], "drop")
             full = join(art.subset(sty), mocap[(s.emotion, s.example)], kept_of[(s.emotion, s.example)])
             clips.add(full, s.emotion, "artist", s.example, str(art.meta.get("source", "")))
-    polished = _refined(ctx, styled, kept_of, clips)
+    polished = _refined(ctx, styled, kept_of, clips, mocap)
     figures = _figure2(work, mocap, styled, methods, kept_of)
     _compare(ctx, work, mocap, styled, methods, kept_of)
 

@@ -59,6 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
         "Graph Editor Decimate; cartoon: the Cartoon Animation Filter, then Decimate)",
     )
     ap.add_argument("--out", required=True, help="the stylized take (format by extension)")
+    ap.add_argument("--node", help="Maya .anim: the node every curve is addressed to (default: the rig)")
     ap.add_argument("--report", help="write the report JSON here")
     ap.add_argument("--plot", help="write a before/after PNG here")
     ap.add_argument(
@@ -183,6 +184,13 @@ def main(argv: list[str] | None = None) -> int:
         raise ToonfaceError(f"cannot write this format (use {', '.join(WRITE_EXTENSIONS)})", path=args.out)
     if args.plot and Path(args.plot).suffix.lower() != ".png":
         raise ToonfaceError("--plot writes a PNG", path=args.plot)
+    write_kw = {}
+    if args.node is not None:
+        from curves.formats.maya_write import check_node
+
+        if Path(args.out).suffix.lower() != ".anim":
+            raise ToonfaceError("--node applies to Maya .anim output only", path=args.out)
+        write_kw["node"] = check_node(args.node, args.out)
     params = {f.name: getattr(args, f.name) for f in dataclasses.fields(Params) if hasattr(args, f.name)}
     couple = list(Params().couple) if args.couple is None else [c for c in args.couple if c.lower() != "none"]
     params["couple"] = tuple(couple)
@@ -200,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
     out, report = stylize(
         take, database, args.method, take_name=args.take, database_names=names, jobs=args.jobs, **params
     )
-    write_take(out, args.out)
+    write_take(out, args.out, **write_kw)
     if args.report:
         with atomic_write(args.report) as fh:
             fh.write(report.to_json())

@@ -20,11 +20,19 @@ left alone too):
    tangent slopes with it;
 4. **flat extremes**: a key higher (or lower) than both neighbours gets flat
    tangents, so the curve does not overshoot the pose between keys;
-5. **clamp** values into ``value_range`` (blendshape weights), flat tangents
-   on a clamped key.
+5. **clamp** each key's value into *that channel's own range*, flat tangents
+   on a clamped key: the range the channel's source (the mocap, when
+   :func:`polish_take` is given it) spans, else the range the stylized
+   curve spans before polishing.  A signed channel (``headYaw`` in radians,
+   ``[-0.108, 0.013]``) keeps its sign, and a blendshape weight stays inside
+   the weights its mocap reached (so inside ``[0, 1]``).  Clamping never
+   moves a key outside the values its own source took.  ``value_range`` set
+   to ``None`` turns this step off; its bounds are no longer used.
 
 The result is the same for the same input and parameters; it is a stand-in
-and the report says so.
+and the report says so.  ``tests/test_stylize_polish.py`` checks each pass
+(``test_signed_channel_is_clamped_to_its_own_range``,
+``test_clamp_range_comes_from_the_source_take`` for step 5).
 """
 
 from __future__ import annotations
@@ -132,19 +140,32 @@ def clamp(keys: Sequence[Key], lo: float, hi: float) -> list[Key]:
     return out
 
 
-def polish_curve(curve: Curve, params: PolishConfig) -> Curve:
-    """The five polish steps on one curve (see the module docstring)."""
+def value_bounds(curve: Curve) -> tuple[float, float]:
+    """(lowest, highest) value ``curve`` takes: over its keys and at every whole frame it spans."""
+    if not curve.keys:
+        raise ValueError(f"channel {curve.name!r} has no keys")
+    vals = np.concatenate([curve.values, curve.evaluate(np.arange(np.ceil(curve.start), curve.end + 1e-9))])
+    return float(vals.min()), float(vals.max())
+
+
+def polish_curve(curve: Curve, params: PolishConfig, bounds: tuple[float, float] | None = None) -> Curve:
+    """The five polish steps on one curve (see the module docstring).
+
+    ``bounds`` is the range step 5 clamps into (default: the curve's own
+    :func:`value_bounds` before polishing); ``params.value_range=None`` skips step 5.
+    """
     if len(curve.keys) < 2:
         return curve.copy()
     dense = curve.evaluate(np.arange(np.floor(curve.start), np.ceil(curve.end) + 1))
     rest = float(np.median(dense))
+    lo, hi = value_bounds(curve) if bounds is None else bounds
     c = Curve(curve.name, merge_crowded(curve.keys, params.min_gap_frames))
     c = simplify(c, params.simplify_tolerance)
     keys = exaggerate(c.keys, params.exaggeration, rest)
     if params.flatten_extremes:
         keys = flatten_extremes(keys)
     if params.value_range is not None:
-        keys = clamp(keys, *params.value_range)
+        keys = clamp(keys, lo, hi)
     return Curve(curve.name, keys)
 
 
@@ -153,11 +174,24 @@ def _is_dense(c: Curve) -> bool:
     return len(c.keys) > 0.5 * max(1.0, c.end - c.start)
 
 
-def polish_take(take: Take, params: PolishConfig, keep: Sequence[str] = ()) -> Take:
-    """The refined take: every channel polished except ``keep`` (the mocap mouth and jaw)."""
+def polish_take(
+    take: Take, params: PolishConfig, keep: Sequence[str] = (), source: Take | None = None
+) -> Take:
+    """The refined take: every channel polished except ``keep`` (the mocap mouth and jaw).
+
+    ``source`` (the mocap the take was stylized from) gives each channel the
+    range step 5 clamps into; a channel it lacks (or with no source) is
+    clamped to its own range before polishing.
+    """
     kept = set(keep)
+
+    def bounds(name: str) -> tuple[float, float] | None:
+        if source is not None and name in source.curves and source.curves[name].keys:
+            return value_bounds(source.curves[name])
+        return None
+
     curves = {
-        name: c.copy() if name in kept or _is_dense(c) else polish_curve(c, params)
+        name: c.copy() if name in kept or _is_dense(c) else polish_curve(c, params, bounds(name))
         for name, c in take.curves.items()
     }
     meta = dict(take.meta, polished=True, polish=params.model_dump(mode="json"))

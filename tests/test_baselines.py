@@ -11,8 +11,8 @@ from common.errors import ToonfaceError, run_cli
 from curves.formats import read_take, write_take
 from curves.model import Curve, Take
 from stylize.baselines.cartoon import cartoon_curve
-from stylize.synthetic import load_database, performance_take
 from stylize.pipeline import stylize
+from stylize.synthetic import load_database, performance_take
 
 CHANNELS = ["browDownLeft", "browDownRight", "jawOpen", "eyeBlinkLeft", "mouthSmileLeft"]
 pytestmark = pytest.mark.blender

@@ -59,6 +59,26 @@ def test_convert_round_trips(tmp_path, capsys, ext):
             )
 
 
+def test_convert_round_trips_a_vrma(tmp_path, capsys, external):
+    src = external / "three-vrm-test-vrma" / "test.vrma"
+    code, out, _err = run(["curves", "convert", str(src), str(tmp_path / "out.vrma")], capsys)
+    assert code == 0 and "9 channels" in out
+    take, back = read_take(src), read_take(tmp_path / "out.vrma")
+    assert back.channels == take.channels
+    assert all(back[n].keys == take[n].keys for n in take.channels)
+
+
+def test_convert_node_addresses_every_maya_curve(tmp_path, capsys):
+    from curves.formats import write_take
+
+    write_take(rich_take(), tmp_path / "src.json")
+    code, _, err = run(["curves", "convert", str(tmp_path / "src.json"), str(tmp_path / "o.anim"),
+                        "--node", "face_ctrl"], capsys)  # fmt: skip
+    assert code == 0 and err == ""
+    nodes = {ln.split()[3] for ln in (tmp_path / "o.anim").read_text().splitlines() if ln.startswith("anim ")}
+    assert nodes == {"face_ctrl"} and read_take(tmp_path / "o.anim").rig == "face_ctrl"
+
+
 def test_plot_writes_png_and_svg(tmp_path, capsys, external):
     src = tmp_path / "a.json"
     from curves.formats import write_take
@@ -85,6 +105,8 @@ def test_plot_writes_png_and_svg(tmp_path, capsys, external):
         (["curves", "plot", "{tmp}/good.json", "--out", "{tmp}/out.gif"], "plot format '.gif'"),
         (["curves", "frobnicate"], "invalid choice"),
         (["curves", "info", "{tmp}/good.json", "--animation", "2"], "--animation applies to glTF"),
+        (["curves", "convert", "{tmp}/good.json", "{tmp}/out.anim", "--node", "a b"], "node name 'a b'"),
+        (["curves", "convert", "{tmp}/good.json", "{tmp}/o.glb", "--node", "f"], "--node applies to Maya"),
     ],
 )
 def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, argv, what):

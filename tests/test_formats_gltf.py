@@ -12,6 +12,7 @@ from hypothesis import HealthCheck, given, settings
 
 from common.errors import ToonfaceError
 from curves.formats import read_take, write_take
+from curves.formats._gltf_spline import BAKE_TOL
 from curves.formats.gltf import hermite_to_keys, keys_to_hermite, read_gltf
 from curves.model import Curve, Key, Take
 from tests.fuzzing import AT, CUT, JUNK, read_damaged
@@ -86,16 +87,24 @@ def test_plain_gltf_round_trip_without_extras(tmp_path):
     np.testing.assert_allclose(lin.evaluate(t), take["Head.translation.y"].evaluate(t), atol=1e-6)
 
 
-def test_weighted_and_step_segments_are_baked_closely(tmp_path):
+@pytest.mark.parametrize("tolerance", [None, 1e-6])
+def test_weighted_and_step_segments_are_baked_closely(tmp_path, tolerance):
     take = rich_take()
-    back = read_gltf(write_take(take, tmp_path / "r.glb"), use_extras=False)
+    kw = {} if tolerance is None else {"tolerance": tolerance}
+    back = read_gltf(write_take(take, tmp_path / "r.glb", **kw), use_extras=False)
+    tol = BAKE_TOL if tolerance is None else tolerance
     t = np.linspace(0, 33, 3301)
     near_step = np.abs(t - 25.0) < 0.02  # the 0.01-frame ramp standing in for the step
     for name in take.channels:
         err = np.abs(back[name].evaluate(t) - take[name].evaluate(t))
         step_at = 25.0 if name == "jawOpen" else 27.0
-        assert err[np.abs(t - step_at) >= 0.02].max() < 2e-5, name
+        scale = max(1.0, float(np.ptp(take[name].values)))
+        # within the tolerance (checked at eighths of each piece, so 1.5x between them), plus float32
+        assert err[np.abs(t - step_at) >= 0.02].max() < 1.5 * tol * scale + 2e-6, name
     assert near_step.any()
+    if tolerance is not None:  # the tight bake of before: more keys, 2e-5 everywhere
+        loose = read_gltf(write_take(take, tmp_path / "l.glb"), use_extras=False)
+        assert loose.meta["gltf"]["stored_keys"] < back.meta["gltf"]["stored_keys"]
 
 
 def test_edited_file_falls_back_to_its_own_samples(tmp_path):

@@ -202,3 +202,86 @@ FUZZ_SUFFIX = ".anim"
 @given(cut=CUT, junk=JUNK, at=AT)
 def test_fuzzed_file_raises_only_toonface_error(tmp_path, cut, junk, at):
     read_damaged(fuzz_source(tmp_path), FUZZ_SUFFIX, tmp_path, cut, junk, at)
+
+
+def _key_lines(text, attr):
+    """The key lines of the block animating ``attr``, split into fields."""
+    block = text.split(f"anim {attr} ", 1)[1].split("keys {", 1)[1].split("}", 1)[0]
+    return [ln.strip().rstrip(";").split() for ln in block.strip().splitlines()]
+
+
+def test_whole_frame_keys_stay_whole(tmp_path):
+    from curves.model import Curve, Key, Take
+
+    times = [0.0, 38.0, 100.0, 101.0, 327.0, 328.0]
+    whole = Curve("jawOpen", [Key(t, 0.1 * i, "bezier", 0.01, -0.02) for i, t in enumerate(times)])
+    odd = Curve("browInnerUp", [Key(0.0, 0.0), Key(12.5, 0.3), Key(7e1 + 1 / 3, 0.1), Key(80.0, 0.2)])
+    take = Take.from_curves([whole, odd], fps=60.0)
+    text = write_take(take, tmp_path / "w.anim").read_text()
+    assert "timeUnit ntscf;" in text and "startTime 0;" in text and "endTime 328;" in text
+    assert [f[0] for f in _key_lines(text, "jawOpen")] == ["0", "38", "100", "101", "327", "328"]
+    assert [f[0] for f in _key_lines(text, "browInnerUp")] == ["0", "12.5", repr(7e1 + 1 / 3), "80"]
+    back = read_take(tmp_path / "w.anim")
+    assert list(back["jawOpen"].times) == times  # exactly, not approximately
+    assert list(back["browInnerUp"].times) == [0.0, 12.5, 7e1 + 1 / 3, 80.0]
+
+
+def test_node_names_every_curve(tmp_path):
+    take = rich_take()  # rig "test"
+    text = write_take(take, tmp_path / "n.anim", node="face_ctrl").read_text()
+    anim_lines = [ln for ln in text.splitlines() if ln.startswith("anim ")]
+    assert len(anim_lines) == 2 and all(ln.split()[3] == "face_ctrl" for ln in anim_lines)
+    back = read_take(tmp_path / "n.anim")
+    assert back.rig == "face_ctrl" and back.channels == take.channels
+    default = write_take(take, tmp_path / "d.anim").read_text()
+    assert all(ln.split()[3] == "test" for ln in default.splitlines() if ln.startswith("anim "))
+    with pytest.raises(ToonfaceError, match=r"bad\.anim.*node name '1 face'"):
+        write_take(take, tmp_path / "bad.anim", node="1 face")
+    assert not (tmp_path / "bad.anim").exists()
+
+
+def test_live_link_rotations_are_degrees_in_the_file(tmp_path):
+    from curves.model import Curve, Key, Take
+
+    yaw = Curve(
+        "headYaw",
+        [Key(0.0, -0.108, "bezier", 0.0, 0.004), Key(30.0, 0.013, "bezier", -0.002, 0.003, 0.3, 0.2),
+         Key(60.0, 0.05, "bezier", 0.001, 0.001)],
+    )  # fmt: skip
+    jaw = Curve("jawOpen", [Key(0.0, 0.2), Key(30.0, 0.6)])
+    take = Take.from_curves([yaw, jaw], fps=30.0)
+    text = write_take(take, tmp_path / "r.anim").read_text()
+    head = text.split("anim headYaw ", 1)[1].split("anim jawOpen", 1)[0]
+    assert "output angular;" in head and "outputUnit deg;" in head and "tangentAngleUnit deg;" in head
+    assert "output unitless;" in text.split("anim jawOpen", 1)[1]
+    k0, k1, _ = _key_lines(text, "headYaw")
+    assert float(k0[1]) == pytest.approx(math.degrees(-0.108), rel=1e-15)
+    # Maya's tangent angle: atan of the slope in internal units (radians) per second, written in degrees
+    assert float(k0[-2]) == pytest.approx(math.degrees(math.atan(0.004 * 30)), rel=1e-12)
+    assert float(k1[7]) == pytest.approx(math.degrees(math.atan(-0.002 * 30)), rel=1e-12)
+    back = read_take(tmp_path / "r.anim")
+    assert_same_keys(take, back, tol=1e-12)  # radians again, tangents and weights too
+    t = np.linspace(0, 60, 241)
+    np.testing.assert_allclose(back["headYaw"].evaluate(t), yaw.evaluate(t), atol=1e-12)
+
+
+def test_per_curve_output_unit(tmp_path):
+    keys = ["0 0 fixed fixed 1 1 0 0 1 0 1", f"24 {math.pi / 2} fixed fixed 1 1 0 0 1 0 1"]
+    p = anim_file(tmp_path, keys, output="angular", attr="rotateX")
+    p.write_text(p.read_text().replace("  weighted 0;", "  weighted 0;\n  outputUnit rad;"))
+    assert read_take(p)["rotateX"].values[1] == pytest.approx(90.0)  # into the header's degrees
+    p = anim_file(tmp_path, keys, output="angular", attr="headYaw")
+    p.write_text(p.read_text().replace("  weighted 0;", "  weighted 0;\n  outputUnit rad;"))
+    assert read_take(p)["headYaw"].values[1] == pytest.approx(math.pi / 2)  # a Live Link rotation: radians
+    for edit, what in (
+        ("  outputUnit furlong;", "line 11: channel 'headYaw': outputUnit 'furlong' is not one of"),
+        (
+            "  inputUnit film;",
+            "line 11: channel 'headYaw': inputUnit film differs from the file's timeUnit ntsc",
+        ),
+    ):
+        bad = anim_file(tmp_path, keys, output="angular", attr="headYaw", unit="ntsc", name="u.anim")
+        bad.write_text(bad.read_text().replace("  weighted 0;", "  weighted 0;\n" + edit))
+        with pytest.raises(ToonfaceError, match=r"u\.anim") as e:
+            read_take(bad)
+        assert what in str(e.value)

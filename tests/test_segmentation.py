@@ -7,8 +7,8 @@ import pytest
 
 from common.errors import ToonfaceError
 from curves.model import Curve, Database, Key
-from stylize.synthetic import keyed_take
 from stylize.segmentation import ExampleSegment, curve_table, sample_curve, segment_curve, segment_dictionary
+from stylize.synthetic import keyed_take
 
 
 @pytest.fixture(scope="module")

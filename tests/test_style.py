@@ -9,8 +9,8 @@ import pytest
 
 from curves.formats import read_take
 from curves.model import Curve, Take
-from stylize.synthetic import load_database
 from stylize.style import FEATURES, ks_statistic, style_distance, style_features
+from stylize.synthetic import load_database
 from tests.naive import style as naive
 
 LIVELINK = "livelinkface-jmtechart/MySlate_3_Jason_Millers_iPhone.csv"

@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 
 from curves.formats import read_take
-from stylize.synthetic import load_database
 from stylize.pipeline import stylize
+from stylize.synthetic import load_database
 
 pytestmark = pytest.mark.blender
 

@@ -120,3 +120,39 @@ def test_removal_errors_match_removing_each_key_alone(values, seed):
         want = np.max(np.abs(without.evaluate(frames) - full.evaluate(frames)))
         assert got[i] == pytest.approx(want, abs=1e-12)
     assert np.isinf(got[0]) and np.isinf(got[-1])
+
+
+def _signed_yaw() -> Curve:
+    """A sparse head yaw in radians spanning exactly [-0.108, 0.013] (the issue's numbers; flat tangents)."""
+    vals = [0.0, -0.06, -0.108, -0.03, 0.013, -0.02]
+    return Curve(
+        "headYaw", [Key(6.0 * i, v, "bezier", 0.0, 0.0, tangent_type="flat") for i, v in enumerate(vals)]
+    )
+
+
+def test_signed_channel_is_clamped_to_its_own_range():
+    c = _signed_yaw()
+    p = PolishConfig(simplify_tolerance=0, min_gap_frames=0, exaggeration=1.5)
+    out = polish_take(Take({"headYaw": c}, fps=30), p)["headYaw"]
+    vals = np.array([k.value for k in out.keys])
+    lo, hi = -0.108, 0.013
+    spanned = c.evaluate(np.arange(0, c.end + 1))
+    assert spanned.min() == pytest.approx(lo) and spanned.max() == pytest.approx(hi)
+    assert vals.min() == pytest.approx(lo) and vals.max() == pytest.approx(hi)  # exaggerated, clamped back
+    assert np.all(vals >= lo - 1e-12) and np.all(vals <= hi + 1e-12)
+    assert (vals < 0).sum() == 4  # the sign survives: the old [0, 1] clamp made every key >= 0
+    # the keys the clamp did not touch are exaggerated about the rest value, not moved into [0, 1]
+    rest = float(np.median(c.evaluate(np.arange(0, c.end + 1))))
+    assert vals[1] == pytest.approx(rest + 1.5 * (-0.06 - rest))
+
+
+def test_clamp_range_comes_from_the_source_take():
+    c = _signed_yaw()
+    mocap = Curve.from_samples("headYaw", np.linspace(-0.2, 0.05, 31))
+    p = PolishConfig(simplify_tolerance=0, min_gap_frames=0, exaggeration=1.5)
+    out = polish_take(Take({"headYaw": c}, fps=30), p, source=Take({"headYaw": mocap}, fps=30))["headYaw"]
+    vals = np.array([k.value for k in out.keys])
+    assert vals.min() < -0.108 and vals.min() >= -0.2  # room the mocap had, not the stylized curve's
+    assert vals.max() <= 0.05
+    off = polish_take(Take({"headYaw": c}, fps=30), p.model_copy(update={"value_range": None}))["headYaw"]
+    assert min(k.value for k in off.keys) < -0.108  # value_range None: no clamp at all

@@ -8,11 +8,11 @@ import pytest
 from curves.model import Curve
 from stylize.bridging import bridge_gap
 from stylize.coverage import cover
-from stylize.synthetic import keyed_take, performance_take
 from stylize.matchers import distance
 from stylize.motion import motion_curve
 from stylize.queries import make_queries
 from stylize.segmentation import segment_curve
+from stylize.synthetic import keyed_take, performance_take
 from stylize.warping import assemble, warp_segment
 
 

@@ -7,7 +7,7 @@ extension           read      write  module
 ``.csv``            yes       no     :mod:`.livelink` (Live Link Face / ARKit)
 ``.anim``           yes       yes    :mod:`.maya`, :mod:`.maya_write` (Maya animImportExport 1.1)
 ``.gltf``/``.glb``  yes       yes    :mod:`.gltf`, :mod:`.gltf_write` (glTF 2.0 animation)
-``.vrma``           yes       yes    as ``.glb`` (VRM animation)
+``.vrma``           yes       yes    :mod:`.gltf`, :mod:`.vrma_write` (VRM animation 1.0)
 ``.fbx``            yes       no     :mod:`.fbx` (FBX ASCII animation curves)
 ``.flr``            yes       no     :mod:`.flare` (Flare / 2Dimensions binary)
 ==================  ========  =====  ==========================================
@@ -17,7 +17,8 @@ each format module also has its own ``read_*``/``write_*``.  An extension no
 reader or writer takes is a :class:`~common.errors.ToonfaceError` naming the
 ones that are (``tests/test_formats_canonical.py``,
 ``test_nan_truncated_and_foreign_json``); every writable format converts
-back (``tests/test_curves_cli.py``, ``test_convert_round_trips``).
+back (``tests/test_curves_cli.py``, ``test_convert_round_trips``,
+``test_convert_round_trips_a_vrma``).
 """
 
 from __future__ import annotations
@@ -48,6 +49,7 @@ _WRITERS: dict[str, tuple[str, str]] = {
     ".anim": ("curves.formats.maya_write", "write_anim"),
     ".gltf": ("curves.formats.gltf_write", "write_gltf"),
     ".glb": ("curves.formats.gltf_write", "write_gltf"),
+    ".vrma": ("curves.formats.vrma_write", "write_vrma"),
 }
 READ_EXTENSIONS: tuple[str, ...] = (".json", *(e for e in _READERS if not e.startswith("_")))
 WRITE_EXTENSIONS: tuple[str, ...] = tuple(_WRITERS)

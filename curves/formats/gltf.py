@@ -8,10 +8,14 @@ Channels
       node's name (``node<i>`` if it has none);
     * morph-target weights: one channel per target, named by the mesh's
       ``extras.targetNames`` when present (``<node>.weights[<k>]`` otherwise),
-      prefixed with ``<node>.`` when the animation drives more than one mesh;
+      prefixed with ``<node>.`` when another animated mesh has a target of
+      the same name (toonface writes channels with different key times to
+      meshes of their own, whose names do not repeat);
     * VRM animation (``.vrma``) expressions: one channel per expression,
       named by it (``happy``), from its node's translation x as
-      ``VRMC_vrm_animation`` defines.
+      ``VRMC_vrm_animation`` defines; the skeleton (humanoid bones, their
+      rest pose, lookAt) is kept in ``take.meta["vrma"]`` (:mod:`._vrma`),
+      so that :mod:`.vrma_write` can write the file again.
 
 Time
     glTF times are seconds; toonface keys are frames at ``take.fps``.  A
@@ -30,17 +34,21 @@ Interpolation, exactly
     :func:`keys_to_hermite`).
 
 Writing
-    Curves sharing a glTF sampler (the three translation components, or all
-    morph targets of the mesh) are put on the union of their key times by
-    splitting their Hermite segments exactly.  What glTF cannot hold is
+    Curves sharing a glTF sampler (the three translation components, or the
+    morph targets of one mesh) are put on the union of their key times by
+    splitting their Hermite segments exactly; morph channels whose key times
+    differ go to meshes of their own (``face``, ``face_2``, ...), so the file
+    stores about as many keys as the curves have.  What glTF cannot hold is
     approximated and the exact keys are kept in ``animation.extras.toonface``
     (times, values, slopes, weights, tangent types, breakdown flags), which
-    the reader restores when they still match the file's samples:
-    weighted Bezier segments are sampled at every frame (value and exact
-    slope), a constant segment inside a cubic curve becomes a hold and a
-    0.01-frame ramp.  Morph channels drive a one-triangle mesh ``face`` whose
-    targets are named by the channels, so Blender and three.js import them
-    as shape keys.
+    the reader restores when they still match the file's samples: a
+    weighted Bezier segment is followed by Hermite pieces through exact
+    points of it to 1e-3 (:mod:`curves.formats._gltf_spline`), a constant
+    segment inside a cubic curve becomes a hold and a 0.01-frame ramp.  The
+    morph meshes are one triangle each, their targets named by the channels,
+    so Blender and three.js import them as shape keys.
+    ``take.meta["gltf"]["stored_keys"]`` counts the keys the file stores (key
+    times x curves of each sampler), whatever the extras restore.
 
 Guarantees
     Exact Hermite <-> Bezier conversion and round trip, the real files load, bad
@@ -51,7 +59,6 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -61,55 +68,16 @@ import pygltflib
 from numpy.typing import NDArray
 
 from common.errors import ToonfaceError
+from curves.formats import _vrma
 from curves.formats._files import read_input_bytes
 from curves.formats._gltf_buffers import read_accessor
-from curves.model import NONWEIGHTED, Curve, Key, Take
+from curves.formats._gltf_spline import hermite_to_keys, keys_to_hermite
+from curves.model import Curve, Key, Take
 
 __all__ = ["TRS_COMPONENTS", "hermite_to_keys", "keys_to_hermite", "read_gltf"]
 
 TRS_COMPONENTS = {"translation": "xyz", "rotation": "xyzw", "scale": "xyz"}
 COMMON_RATES = (24.0, 25.0, 30.0, 48.0, 50.0, 60.0, 120.0)
-
-
-# -- Hermite <-> Bezier -----------------------------------------------------
-def hermite_to_keys(
-    times_s: NDArray[np.float64],
-    values: NDArray[np.float64],
-    in_tangents: NDArray[np.float64],
-    out_tangents: NDArray[np.float64],
-    fps: float,
-) -> list[Key]:
-    """glTF CUBICSPLINE keys (seconds, per-second tangents) as toonface Bezier keys.
-
-    Exact: a Hermite segment is the Bezier whose handles sit a third of the
-    interval from each key along the tangent, i.e. slope ``tangent / fps``
-    per frame and weight 1/3.
-    """
-    return [
-        Key(float(t * fps), float(v), "bezier", float(a / fps), float(b / fps), tangent_type="free")
-        for t, v, a, b in zip(times_s, values, in_tangents, out_tangents, strict=True)
-    ]
-
-
-def keys_to_hermite(
-    keys: Sequence[Key], fps: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Non-weighted Bezier keys as glTF CUBICSPLINE data (the inverse of :func:`hermite_to_keys`).
-
-    Returns ``(times_s, values, in_tangents, out_tangents)``; tangents are
-    per second.  Raises :class:`ToonfaceError` for a weighted tangent (use
-    :func:`write_gltf`, which bakes those).
-    """
-    for i, k in enumerate(keys):
-        if k.interpolation == "bezier" and (
-            (i > 0 and k.in_weight != NONWEIGHTED) or (i < len(keys) - 1 and k.out_weight != NONWEIGHTED)
-        ):
-            raise ToonfaceError(f"key {i} has a weighted tangent, which a Hermite spline cannot hold")
-    t = np.array([k.time / fps for k in keys])
-    v = np.array([k.value for k in keys])
-    a = np.array([k.in_slope * fps for k in keys])
-    b = np.array([k.out_slope * fps for k in keys])
-    return t, v, a, b
 
 
 # -- reading ----------------------------------------------------------------
@@ -166,17 +134,13 @@ def _target_names(gltf: pygltflib.GLTF2, node: int) -> list[str] | None:
     return None
 
 
-def _vrma_expressions(gltf: pygltflib.GLTF2) -> dict[int, str]:
-    """Node index -> expression name from a VRM animation's ``VRMC_vrm_animation`` extension."""
-    ext = (gltf.extensions or {}).get("VRMC_vrm_animation")
-    exprs = ext.get("expressions") if isinstance(ext, dict) else None
-    out: dict[int, str] = {}
-    for group in ("preset", "custom"):
-        table = exprs.get(group) if isinstance(exprs, dict) else None
-        for name, spec in (table or {}).items() if isinstance(table, dict) else ():
-            if isinstance(spec, dict) and isinstance(spec.get("node"), int):
-                out[spec["node"]] = str(name)
-    return out
+def _shared_target_names(gltf: pygltflib.GLTF2, weight_nodes: list[int]) -> set[str]:
+    """Target names that more than one of the animated meshes has (their channels get node prefixes)."""
+    seen: dict[str, int] = {}
+    for node in dict.fromkeys(weight_nodes):
+        for name in set(_target_names(gltf, node) or []):
+            seen[name] = seen.get(name, 0) + 1
+    return {name for name, n in seen.items() if n > 1}
 
 
 def _morph_count(gltf: pygltflib.GLTF2, node: int) -> int | None:
@@ -290,17 +254,17 @@ def read_gltf(
         rec = extras.get("fps") if extras else None
         ok = isinstance(rec, (int, float)) and not isinstance(rec, bool) and math.isfinite(rec) and rec > 0
         fps = float(rec) if ok else _infer_fps(np.concatenate(all_times) if all_times else np.zeros(1))
-    weight_nodes = {r[2] for r in raw if r[1] == "weights"}
-    expressions = _vrma_expressions(gltf)
+    expressions = _vrma.expressions(gltf)
     curves: dict[str, Curve] = {}
     channels: dict[str, dict[str, Any]] = {}
+    shared = _shared_target_names(gltf, [r[2] for r in raw if r[1] == "weights"])
     for node_name, tpath, node, times, out, interp in raw:
         if tpath == "weights":
             targets = _target_names(gltf, node)
             labels = [
                 (targets[k] if targets and k < len(targets) else f"weights[{k}]") for k in range(out.shape[1])
             ]
-            if len(weight_nodes) > 1 or not targets:
+            if not targets or shared & set(labels):
                 labels = [f"{node_name}.{lab}" for lab in labels]
         elif tpath == "translation" and node in expressions:
             labels = [expressions[node], None, None]  # VRMA: an expression's weight is its node's x
@@ -315,14 +279,23 @@ def read_gltf(
             if label in curves:
                 raise ToonfaceError(f"channel {label!r} is animated twice", path=path)
             curves[label] = _curve(label, frames, out, k, interp, fps)
-            channels[label] = {"node": node, "path": tpath, "component": k, "interpolation": interp}
+            channels[label] = {
+                "node": node, "path": tpath, "component": k, "interpolation": interp, "keys": int(times.size),
+            }  # fmt: skip
     meta: dict[str, Any] = {
         "source": str(path),
         "format": "gltf",
         "animation": names[ai],
         "animations": names,
-        "gltf": {"channels": channels, "approximated": approximated},
+        "gltf": {
+            "channels": channels,
+            "approximated": approximated,
+            "stored_keys": sum(ch["keys"] for ch in channels.values()),
+        },
     }
+    vrma = _vrma.skeleton(gltf, node_names)
+    if vrma is not None:
+        meta["vrma"] = vrma
     rig = "gltf"
     if extras and use_extras:
         curves, restored = _restore(curves, extras, fps, path)
@@ -382,6 +355,8 @@ def _restore(
         exact = take_from_json(doc, path)
     except ToonfaceError:
         return curves, []  # extras damaged: the glTF data stand
+    rec = extras.get("tolerance", 0.0)
+    spline_tol = float(rec) if isinstance(rec, (int, float)) and math.isfinite(rec) and rec >= 0 else 0.0
     restored = []
     out = dict(curves)
     for name, c in exact.curves.items():
@@ -393,9 +368,13 @@ def _restore(
         idx2 = np.clip(idx - 1, 0, len(c) - 1)
         near2 = np.abs(c.times[idx2] - ft) < 1e-3
         at = np.where(near, c.times[idx], np.where(near2, c.times[idx2], ft))
-        # float32 samples of an exact curve (baked where glTF needs it) agree to ~1e-6
-        tol = 1e-4 * max(1.0, float(np.ptp(c.values)), float(np.abs(c.values).max()))
+        # at a key the file holds the key's value (float32, ~1e-7); between keys, where
+        # the writer followed a weighted segment, the spline is within its recorded tolerance
+        scale = max(1.0, float(np.ptp(c.values)), float(np.abs(c.values).max()))
+        tol = np.where(near | near2, 1e-4, 2.0 * spline_tol + 1e-4) * scale
         if np.all(np.abs(c.evaluate(at) - g.values) <= tol):
             out[name] = c
             restored.append(name)
-    return out, restored
+    # the take's own channel order (the file groups channels by their key times)
+    order = [n for n in kept if n in out] + [n for n in out if n not in kept]
+    return {n: out[n] for n in order}, restored

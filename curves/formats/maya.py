@@ -29,6 +29,17 @@ Key lines
     How key lines, tangent types and Maya's angle/weight pairs become
     toonface keys is :mod:`curves.formats.maya_keys`.
 
+Per-curve units
+    ``outputUnit`` in an ``animData`` block sets that curve's value unit
+    (instead of the header's ``linearUnit``/``angularUnit``), and
+    ``tangentAngleUnit`` the unit of its tangent angles, as Maya's
+    animImportExport reads them; such a curve is converted into the header's
+    unit, so every curve of the take shares ``take.meta["maya"]["units"]``.
+    ``inputUnit`` must name the header's ``timeUnit`` (a curve timed in
+    another unit is refused, naming the line).  Angular curves named like Live
+    Link rotations (``headYaw``, ``rightEyeRoll``: :func:`is_radian_channel`)
+    are read into radians, the unit the rest of toonface keeps them in.
+
 Guarantees
     A take written by :mod:`curves.formats.maya_write` reads back with the
     same keys and tangents (``tests/test_formats_maya.py``,
@@ -36,6 +47,9 @@ Guarantees
     skipped and several nodes name channels ``node.leaf``
     (``test_static_attributes_and_multiple_nodes``); animVersion 1.0 keys
     read without a breakdown flag (``test_version_1_0_keys_have_no_breakdown_flag``);
+    per-curve units and Live Link rotations in degrees read back as written
+    (``test_live_link_rotations_are_degrees_in_the_file``,
+    ``test_per_curve_output_unit``);
     a truncated, foreign or damaged file raises
     only :class:`~common.errors.ToonfaceError`, naming the line and channel
     (``test_truncated_and_foreign_files``, ``test_fuzzed_file_raises_only_toonface_error``).
@@ -46,15 +60,17 @@ from __future__ import annotations
 import json
 import math
 import re
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from common.errors import ToonfaceError
+from curves.arkit import LIVELINK_ROTATIONS
 from curves.formats._files import read_input_text
 from curves.formats.maya_keys import parse_flag, parse_float, parse_keys
 from curves.model import Curve, Take
 
-__all__ = ["TIME_UNITS", "read_anim"]
+__all__ = ["TIME_UNITS", "is_radian_channel", "read_anim"]
 
 TIME_UNITS: dict[str, float] = {
     "game": 15.0,
@@ -81,6 +97,22 @@ _FPS_UNIT = re.compile(r"^(\d+(?:\.\d+)?)fps$")
 # Maya ignores comments; toonface keeps a channel's own name there when it is
 # not a valid Maya attribute name (Lottie's "eyes/transform/position.y").
 CHANNEL_COMMENT = "//toonface-channel "
+
+
+def is_radian_channel(name: str) -> bool:
+    """Whether channel ``name`` (or its leaf after the last ``.``) is a Live Link rotation (radians)."""
+    return name.rsplit(".", 1)[-1] in LIVELINK_ROTATIONS
+
+
+def _scaled(curve: Curve, factor: float) -> Curve:
+    """``curve`` with values and slopes multiplied by ``factor`` (a change of unit; weights stay)."""
+    if factor == 1.0:
+        return curve
+    keys = [
+        replace(k, value=k.value * factor, in_slope=k.in_slope * factor, out_slope=k.out_slope * factor)
+        for k in curve.keys
+    ]
+    return Curve(curve.name, keys)
 
 
 def _rate(unit: str, path: Path, line: int) -> tuple[float, float]:
@@ -215,12 +247,7 @@ def read_anim(path: str | Path) -> Take:
             approximated.append(f"{name}: input {b['input']} (driven key) skipped")
             continue
         out = b["output"]
-        scale = {"linear": LINEAR_UNITS_CM[lin], "angular": ANGULAR_UNITS_RAD[ang]}.get(out, 1.0)
-        curves[name] = parse_keys(
-            b["keys"], name, b["weighted"], fps, per_frame, scale,
-            ANGULAR_UNITS_RAD[b.get("tangentAngleUnit", ang)], path, approximated,
-            has_breakdown=header.get("animVersion") != "1.0",
-        )  # fmt: skip
+        curves[name] = _block_curve(b, name, header, fps, per_frame, path, approximated)
         channels[name] = {"node": b["node"], "attr": b["full"], "leaf": b["leaf"], "output": out}
         for inf in ("preInfinity", "postInfinity"):
             if b[inf] != "constant":
@@ -235,6 +262,38 @@ def read_anim(path: str | Path) -> Take:
         },
     }
     return Take(curves, fps=fps, rig=next(iter(nodes)) if len(nodes) == 1 else "maya", meta=meta)
+
+
+def _block_curve(
+    b: dict[str, Any], name: str, header: dict[str, str], fps: float, per_frame: float, path: Path,
+    approximated: list[str],
+) -> Curve:  # fmt: skip
+    """One animData block as a curve in the header's units (radians for a Live Link rotation)."""
+    out = b["output"]
+    lin, ang = header.get("linearUnit", "cm"), header.get("angularUnit", "deg")
+    unit, table = {"linear": (lin, LINEAR_UNITS_CM), "angular": (ang, ANGULAR_UNITS_RAD)}.get(out, (None, {}))
+    own, own_line = b.get("outputUnit", (unit, b["line"]))
+    if unit is not None and own not in table:
+        raise ToonfaceError(
+            f"line {own_line}: channel {name!r}: outputUnit {own!r} is not one of {', '.join(table)}",
+            path=path,
+        )
+    if "inputUnit" in b:
+        given, line = b["inputUnit"]
+        if _rate(given, path, line) != (fps, per_frame):
+            raise ToonfaceError(
+                f"line {line}: channel {name!r}: inputUnit {given} differs from the file's timeUnit "
+                f"{header.get('timeUnit', 'film')} (a curve timed in a unit of its own is not read)",
+                path=path,
+            )
+    curve = parse_keys(
+        b["keys"], name, b["weighted"], fps, per_frame, table[own] if unit is not None else 1.0,
+        ANGULAR_UNITS_RAD[b.get("tangentAngleUnit", ang)], path, approximated,
+        has_breakdown=header.get("animVersion") != "1.0",
+    )  # fmt: skip
+    if out == "angular" and is_radian_channel(name):
+        return _scaled(curve, ANGULAR_UNITS_RAD[own])  # a Live Link rotation: radians
+    return _scaled(curve, table[own] / table[unit]) if unit is not None else curve
 
 
 def _anim_data(lines: _Lines, path: Path) -> dict[str, Any]:
@@ -262,6 +321,10 @@ def _anim_data(lines: _Lines, path: Path) -> dict[str, Any]:
                 if ktok == ["}"]:
                     break
                 data["keys"].append((kline, ktok))
+        elif key in ("inputUnit", "outputUnit"):  # this curve's own units (checked by read_anim)
+            if len(tok) != 2:
+                raise ToonfaceError(f"line {line}: {key} needs one value", path=path)
+            data[key] = (tok[1], line)
         elif key in ("input", "output", "preInfinity", "postInfinity", "weighted"):
             if len(tok) != 2:
                 raise ToonfaceError(f"line {line}: {key} needs one value", path=path)

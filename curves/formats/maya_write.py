@@ -5,7 +5,11 @@ convention and the tangent types in :mod:`curves.formats.maya_keys`; this is
 their inverse: a written take reads back with the same keys and tangents
 (``tests/test_formats_maya.py``, ``test_round_trip_keeps_keys_and_tangents``,
 ``test_static_attributes_and_multiple_nodes``,
-``test_fbx_rotation_converts_as_an_angular_maya_curve``).
+``test_fbx_rotation_converts_as_an_angular_maya_curve``); key times are
+written exactly, whole frames as integers (``test_whole_frame_keys_stay_whole``);
+``node=`` addresses every curve to one node (``test_node_names_every_curve``);
+Live Link rotations (radians in the model) are angular curves in degrees
+(``test_live_link_rotations_are_degrees_in_the_file``).
 """
 
 from __future__ import annotations
@@ -17,10 +21,16 @@ from pathlib import Path
 
 from common.atomic import atomic_write
 from common.errors import ToonfaceError
-from curves.formats.maya import ANGULAR_UNITS_RAD, CHANNEL_COMMENT, LINEAR_UNITS_CM, TIME_UNITS
+from curves.formats.maya import (
+    ANGULAR_UNITS_RAD,
+    CHANNEL_COMMENT,
+    LINEAR_UNITS_CM,
+    TIME_UNITS,
+    is_radian_channel,
+)
 from curves.model import NONWEIGHTED, Take
 
-__all__ = ["write_anim"]
+__all__ = ["check_node", "write_anim"]
 
 
 def _unit_name(fps: float) -> str:
@@ -30,10 +40,29 @@ def _unit_name(fps: float) -> str:
     return f"{fps:g}fps"
 
 
+NODE_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(:[A-Za-z_][A-Za-z0-9_]*)*")
+
+
+def check_node(node: str, path: str | Path) -> str:
+    """``node`` if Maya can name a node so, else a :class:`ToonfaceError` naming ``path`` (the output).
+
+    Letters, digits and underscores, not starting with a digit; ``:`` between
+    namespaces.  ``toonface curves convert --node`` checks it before reading.
+    """
+    if not NODE_NAME.fullmatch(node):
+        raise ToonfaceError(
+            f"node name {node!r} is not a valid Maya node name (letters, digits, underscores; "
+            "':' between namespaces; not starting with a digit)",
+            path=path,
+        )
+    return node
+
+
 def _output_of(name: str) -> str:
-    """Maya's output type for a channel named like a Maya transform attribute (FBX/.anim names)."""
+    """Maya's output type for a channel named like a Maya transform attribute (FBX/.anim names)
+    or a Live Link rotation (``headYaw``)."""
     leaf = name.rsplit(".", 1)[-1]
-    if re.fullmatch(r"rotate[XYZ]?", leaf):
+    if re.fullmatch(r"rotate[XYZ]?", leaf) or is_radian_channel(name):
         return "angular"
     if re.fullmatch(r"translate[XYZ]?", leaf):
         return "linear"
@@ -50,6 +79,12 @@ def _fmt(x: float) -> str:
     return repr(float(x))
 
 
+def _fmt_time(t: float) -> str:
+    """A key time exactly: whole frames as integers (``38``), others with every digit (``12.5``)."""
+    t = float(t)
+    return str(int(t)) if t.is_integer() and abs(t) < 2**53 else repr(t)
+
+
 def _angle_weight(
     slope: float, weight: float, d: float, fps: float, scale: float, angle_unit: float
 ) -> tuple[str, str]:
@@ -59,8 +94,19 @@ def _angle_weight(
     return _fmt(ang / angle_unit), _fmt(w)
 
 
-def write_anim(take: Take, path: str | Path) -> Path:
+def write_anim(take: Take, path: str | Path, node: str | None = None) -> Path:
     """Write ``take`` as a Maya ``.anim`` file (atomically).
+
+    ``node`` addresses every curve to that Maya node (default: the node a
+    Maya-read channel had, else the rig's name); a name Maya cannot take is a
+    :class:`ToonfaceError` naming the file, and nothing is written.
+    Key times are written exactly as the take has them: a key on a whole
+    frame stays on it (``38``, not ``38.0000001``).  Channels named like Live
+    Link rotations (``headYaw``, ``leftEyePitch``: radians in the model) are
+    ``output angular`` curves whose values and tangents are in the file's
+    ``angularUnit`` (degrees unless the take came from a file in another
+    unit), stated again per curve by ``outputUnit`` and
+    ``tangentAngleUnit``; the reader turns them back into radians.
 
     Bezier tangents are written ``fixed`` with their exact angle and weight;
     a curve is ``weighted 1`` unless every tangent weight is 1/3.  Linear
@@ -68,12 +114,15 @@ def write_anim(take: Take, path: str | Path) -> Path:
     out tangent.  Units, node and attribute names come from
     ``take.meta["maya"]`` when the take was read from an .anim file;
     otherwise channels are attributes of a node named by the rig, unitless
-    unless named like Maya's ``rotateX`` (angular) or ``translateX`` (linear).
+    unless named like Maya's ``rotateX`` or a Live Link rotation (angular) or
+    ``translateX`` (linear).
     Each block is preceded by a comment with the channel's own name, which
     the reader restores (Maya ignores it); the attribute name itself is made
     valid for Maya (letters, digits, underscores).
     """
     path = Path(path)
+    if node is not None:
+        check_node(node, path)
     maya = take.meta.get("maya", {}) if isinstance(take.meta.get("maya"), dict) else {}
     units = maya.get("units", {})
     lin, ang = units.get("linear", "cm"), units.get("angular", "deg")
@@ -87,34 +136,39 @@ def write_anim(take: Take, path: str | Path) -> Path:
         f"timeUnit {_unit_name(fps)};",
         f"linearUnit {lin};",
         f"angularUnit {ang};",
-        f"startTime {_fmt(take.start)};",
-        f"endTime {_fmt(take.end)};",
+        f"startTime {_fmt_time(take.start)};",
+        f"endTime {_fmt_time(take.end)};",
     ]
     used: set[tuple[str, str]] = set()
     for idx, (name, curve) in enumerate(take.curves.items()):
         if not curve.keys:
             continue
         info = chans.get(name, {})
-        node = info.get("node") or _maya_name(take.rig) or "toonface"
+        where = info.get("node") or _maya_name(take.rig) or "toonface"
         output = info.get("output") or _output_of(name)
         scale = {"linear": LINEAR_UNITS_CM[lin], "angular": ANGULAR_UNITS_RAD[ang]}.get(output, 1.0)
+        # radians in the model -> the file's angular unit (values and slopes alike)
+        radians = output == "angular" and is_radian_channel(name)
+        to_file = 1.0 / ANGULAR_UNITS_RAD[ang] if radians else 1.0
         leaf = info.get("leaf") or _maya_name(name)
         attr = info.get("attr") or leaf
         plug = re.fullmatch(r"(.+)\.((translate|rotate|scale)[XYZ])", name)
         if plug and not info:  # "pCube1.rotateY" (FBX names): Maya's own node and plug
-            node, leaf, attr = _maya_name(plug[1]), plug[2], f"{plug[3]}.{plug[2]}"
-        while (node, attr) in used:
+            where, leaf, attr = _maya_name(plug[1]), plug[2], f"{plug[3]}.{plug[2]}"
+        where = node or where
+        while (where, attr) in used:
             leaf = attr = f"{attr}_"
-        used.add((node, attr))
+        used.add((where, attr))
         out.append(CHANNEL_COMMENT + json.dumps(name))
         keys = curve.keys
         weighted = any(k.in_weight != NONWEIGHTED or k.out_weight != NONWEIGHTED for k in keys)
         out += [
-            f"anim {attr} {leaf} {node} 0 0 {idx};",
+            f"anim {attr} {leaf} {where} 0 0 {idx};",
             "animData {",
             "  input time;",
             f"  output {output};",
             f"  weighted {int(weighted)};",
+            *([f"  outputUnit {ang};", f"  tangentAngleUnit {ang};"] if radians else []),
             "  preInfinity constant;",
             "  postInfinity constant;",
             "  keys {",
@@ -129,15 +183,15 @@ def write_anim(take: Take, path: str | Path) -> Path:
             otype = {"linear": "linear", "constant": "step"}.get(k.interpolation, "fixed")
             if otype == "linear" and i == n - 1:
                 otype = "fixed"
-            fields = [_fmt(k.time), _fmt(k.value), itype, otype]
+            fields = [_fmt_time(k.time), _fmt(k.value * to_file), itype, otype]
             lock = int(itype == otype == "fixed" and k.in_slope == k.out_slope)
             wlock = int(k.in_weight == k.out_weight)
             fields += [str(lock), str(wlock), str(int(k.breakdown))]
             aunit = ANGULAR_UNITS_RAD[ang]
             if itype == "fixed":
-                fields += _angle_weight(k.in_slope, k.in_weight, d_prev, fps, scale, aunit)
+                fields += _angle_weight(k.in_slope * to_file, k.in_weight, d_prev, fps, scale, aunit)
             if otype == "fixed":
-                fields += _angle_weight(k.out_slope, k.out_weight, d_next, fps, scale, aunit)
+                fields += _angle_weight(k.out_slope * to_file, k.out_weight, d_next, fps, scale, aunit)
             out.append("    " + " ".join(fields) + ";")
         out += ["  }", "}"]
     with atomic_write(path) as fh:

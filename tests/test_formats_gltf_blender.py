@@ -1,0 +1,68 @@
+"""Blender's own glTF importer (bpy, in a child process) reads toonface's glTF with about as many keys.
+
+Blender 5.0's importer makes one keyframe per sampler key and gives
+CUBICSPLINE keys AUTO handles (it does not read the tangents), so its key
+count is the file's; its curve between keys is Blender's, not the file's.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from curves.formats.gltf import read_gltf
+from tests.test_formats_gltf_keys import file_keys, stylized  # noqa: F401 (stylized: a fixture)
+
+pytestmark = pytest.mark.blender
+
+SCRIPT = r"""
+import json, sys
+import bpy
+bpy.ops.wm.read_factory_settings(use_empty=True)
+spec = json.loads(sys.stdin.read())
+bpy.context.scene.render.fps = spec["fps"]  # so that Blender frames are the take's frames
+bpy.ops.import_scene.gltf(filepath=spec["path"])
+curves = {}
+for act in bpy.data.actions:
+    for layer in act.layers:
+        for strip in layer.strips:
+            for bag in strip.channelbags:
+                for fc in bag.fcurves:
+                    curves[fc.data_path.split('"')[1]] = [list(kp.co) for kp in fc.keyframe_points]
+meshes = sorted(o.name for o in bpy.data.objects if o.type == "MESH")
+print("RESULT" + json.dumps({"curves": curves, "meshes": meshes}))
+"""
+
+
+def blender_import(path, fps):
+    if importlib.util.find_spec("bpy") is None:
+        pytest.skip("bpy is not installed")
+    r = subprocess.run([sys.executable, "-c", SCRIPT], input=json.dumps({"path": str(path), "fps": fps}),
+                       capture_output=True, text=True, timeout=240)  # fmt: skip
+    assert r.returncode == 0, r.stderr[-2000:]
+    return json.loads(next(ln for ln in r.stdout.splitlines() if ln.startswith("RESULT"))[6:])
+
+
+@pytest.mark.slow
+def test_blender_imports_about_as_many_keys_as_the_take_has(stylized):  # noqa: F811
+    take, path = stylized  # the real Live Link take, stylized, as a .gltf
+    stored, meshes = file_keys(path)
+    got = blender_import(path, int(take.fps))
+    assert set(got["curves"]) == set(take.channels) and len(got["meshes"]) == meshes
+    imported = sum(len(k) for k in got["curves"].values())
+    assert imported == stored <= 2 * take.key_count  # one Blender key per key in the file (was 166,835)
+    plain = read_gltf(path, use_extras=False)  # the samples, decoded by toonface
+    for name in take.channels:
+        co = np.array(got["curves"][name])
+        np.testing.assert_allclose(co[:, 0], plain[name].times, atol=1e-3)  # frames, not seconds
+        np.testing.assert_allclose(co[:, 1], plain[name].values, atol=1e-6)
+        near = np.abs(co[:, 0][None, :] - take[name].times[:, None]).argmin(axis=1)
+        np.testing.assert_allclose(
+            co[near, 0], take[name].times, atol=1e-3
+        )  # every take key is a Blender key
+        np.testing.assert_allclose(co[near, 1], take[name].values, atol=1e-6)  # at its value
