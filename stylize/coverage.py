@@ -127,7 +127,7 @@ class Coverage:
         self.used[s:e] = 1
         self.cs[1:] = np.cumsum(self.used)
         tau, frames = pr.time_map(j)
-        self.matches.append(Match(pr.query.segment, s, e, pr.query.scale, float(pr.dist[j]), tau, frames))
+        self.matches.append(Match(pr.query.segment, s, e, pr.scale(j), float(pr.dist[j]), tau, frames))
 
     def result(self) -> list[Match]:
         return sorted(self.matches, key=lambda m: m.start)

@@ -55,9 +55,11 @@ class Params:
     (lambda, None = the paper's ratio of curve lengths).
     The paper's forms, selectable: ``scaling`` (distance, SAX: "uniform"
     stretches whole segments at ``scales``; "keogh" matches the left and
-    right thirds and stretches the middle by (q_r(x1) - q_l(x1)) / q_length),
-    ``hmm_form`` ("free": a path starts at any node within the band;
-    "paper": I = [1, 0, ...] and any forward jump, banded), ``sax_rank``
+    right thirds and stretches the middle by (q_r(x1) - q_l(x1)) / q_length,
+    ``scales`` then bounding the middle's stretch),
+    ``hmm_form`` ("free": jumps of 1..band frames, lambda the RMS ratio;
+    "paper": any forward jump, the band only truncating them, exact at
+    band >= M - 1, lambda the ratio of sums), ``sax_rank``
     ("exact": matches ranked by the exact distance; "mindist": by MINDIST,
     the exact distance only as the threshold check).
     Style and guards: ``mirror`` (a left/right pair whose mocap sides never

@@ -117,6 +117,7 @@ def curve_steps(
     matches = []
     # The HMM's path does its own time scaling: one query per segment.
     scales = (1.0,) if method == "hmm" else params.scales
+    scaling = "uniform" if method == "hmm" else params.scaling  # keogh: q_l, q_m, q_r (stylize.queries)
     if segments:
         spans = span_table(segments, fps, scales)  # every segment's span at every scale, once
         shortest = spans[:, list(scales).index(min(scales))]
@@ -137,7 +138,7 @@ def curve_steps(
             # Only segments that can still fit somewhere are compared (longest first).
             fit = c0 + np.flatnonzero(shortest[c0 : c0 + CHUNK] <= gap)
             chunk = [segments[i] for i in fit.tolist()]
-            queries = make_queries(chunk, fps, gap + 1, scales, tables, spans[fit])
+            queries = make_queries(chunk, fps, gap + 1, scales, tables, spans[fit], scaling)
             if queries:
                 # spans over covered edges are not computed by matchers that take `free`
                 kw = matcher.keywords(params, free=cov.used == 0)  # type: ignore[union-attr]

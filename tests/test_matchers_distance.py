@@ -147,9 +147,9 @@ def test_kernel_profiles_equal_the_numpy_form_to_the_bit(offset):
 
 def test_queries_are_every_new_span_of_every_segment_read_from_its_table():
     from curves.model import Database
-    from stylize.synthetic import keyed_take
     from stylize.queries import TABLE_STEP, make_queries
     from stylize.segmentation import curve_table, segment_dictionary
+    from stylize.synthetic import keyed_take
 
     db = Database([keyed_take("anger", 3, 20), keyed_take("happiness", 2, 12)])
     segs = segment_dictionary(db, "jawOpen", motion_fps=60.0)

@@ -6,7 +6,11 @@ stretched onto a number of motion frames) with every subsequence of a
 :class:`~stylize.queries.Profile` per query: a distance for each candidate
 span.  :mod:`stylize.coverage` then accepts matches longest segment first
 without overlap, and :mod:`stylize.warping` replaces each matched span by the
-segment's keys.
+segment's keys.  The distance and SAX matchers also take a
+:class:`~stylize.queries.KeoghQuery` (``scaling="keogh"``, made by
+:func:`~stylize.queries.make_queries`): its profile has a candidate per start
+where q_l matches, each with its own end, time map (``Profile.path``) and
+ScalingFactor (:mod:`stylize.matchers.keogh`).
 
 Each matcher module declares the :class:`~stylize.params.Params` fields it
 reads (``PARAMETERS``) and whether it takes the coverage's uncovered edges

@@ -38,7 +38,7 @@ def viterbi_chain(
     use_limit: bool,
     cost: NDArray,  # out (M,): the best cost ending at each state (inf if none, or if dropped)
     start: NDArray,  # out (M,) int64: the first state of that path
-    back: NDArray,  # out (n - 1, M) int16: back[i - 1, j] = jump d into j at node i (0: none)
+    back: NDArray,  # out (n - 1, M) int16 (int32 past 32767): back[i - 1, j] = jump d into j (0: none)
 ) -> bool:
     """Run one chain; return False if ``limit`` dropped all its states (``cost`` is then all inf)."""
     n = phi_q.shape[0]

@@ -23,6 +23,13 @@ Threshold scale
     The profile is ``sqrt(SSE / n(s)) / range(p)``: the RMS deviation per
     frame as a fraction of the channel's range.
 
+Keogh's scaling (``scaling="keogh"``, a :class:`~stylize.queries.KeoghQuery`)
+    q_l and q_r are matched by this profile, each start where q_l matches is
+    paired with q_r's best placement and the candidate's distance is the one
+    above for the whole query with its middle stretched
+    (:mod:`stylize.matchers.keogh`; ``whole_sse`` of its kernel).  Queries of
+    both kinds may come in one call.
+
 Guarantees, each checked in tests/test_matchers_distance.py:
 
 - the SSE of every window is the brute-force scan of tests/naive/sse.py to
@@ -33,7 +40,10 @@ Guarantees, each checked in tests/test_matchers_distance.py:
   (``test_kernel_profiles_equal_the_numpy_form_to_the_bit``);
 - with ``free``, a span over a covered edge is inf and every other distance
   is the one without ``free``, to the bit
-  (``test_spans_over_covered_edges_are_inf_and_the_rest_unchanged``).
+  (``test_spans_over_covered_edges_are_inf_and_the_rest_unchanged``);
+- Keogh's candidates are those of the loops of tests/naive/keogh.py, with and
+  without ``free`` (tests/test_matchers_keogh.py,
+  ``test_distance_keogh_profiles_equal_the_naive_loops``).
 """
 
 from __future__ import annotations
@@ -46,9 +56,11 @@ from numpy.typing import NDArray
 
 from common.errors import ToonfaceError
 from stylize.matchers._distance_kernel import OFFSET_CODES, PAIRWISE_MAX, distance_matrix, pairwise_sums
+from stylize.matchers._keogh_kernel import whole_sse
+from stylize.matchers.keogh import keogh_profiles, split_keogh, variant_sizes
 from stylize.motion import MotionCurve
 from stylize.params import Params
-from stylize.queries import Profile, Query
+from stylize.queries import KeoghQuery, Profile, Query
 
 #: the Params fields this matcher reads (stylize.matchers.Matcher); defaults are Params'
 PARAMETERS: tuple[str, ...] = ("offset",)
@@ -144,10 +156,40 @@ def profiles(
     Returns
     -------
     list of Profile
-        ``dist[r] = sqrt(SSE(r) / n(s)) / range(p)`` for each start ``r``.
+        ``dist[r] = sqrt(SSE(r) / n(s)) / range(p)`` for each start ``r``; for a
+        :class:`~stylize.queries.KeoghQuery`, one candidate per start where q_l
+        matches, with its end, time map and ScalingFactor (:mod:`stylize.matchers.keogh`).
     """
     if offset not in OFFSETS:
         raise ToonfaceError(f"distance: unknown offset {offset!r} (use {', '.join(OFFSETS)})")
+    plain, keogh = split_keogh(queries)
+    if not keogh:
+        return _uniform(motion, queries, offset, free)
+    out: list[Profile] = [None] * len(queries)  # type: ignore[list-item]
+    for i, pr in zip(plain, _uniform(motion, [queries[i] for i in plain], offset, free), strict=True):
+        out[i] = pr
+    p = np.ascontiguousarray(motion.p, dtype=float)
+
+    def whole(kq: KeoghQuery, starts: NDArray[np.int64], vidx: NDArray[np.int64]):
+        code = OFFSET_CODES[offset]
+        return whole_sse(p, kq.flat, kq.first, variant_sizes(kq), starts, vidx, code, motion.range), None
+
+    done = keogh_profiles(
+        motion,
+        [queries[i] for i in keogh],  # type: ignore[misc]
+        lambda parts: _uniform(motion, parts, offset, free),
+        whole,
+        free,
+    )
+    for i, pr in zip(keogh, done, strict=True):
+        out[i] = pr
+    return out
+
+
+def _uniform(
+    motion: MotionCurve, queries: Sequence[Query], offset: str, free: NDArray[np.bool_] | None
+) -> list[Profile]:
+    """:func:`profiles` of plain queries: every start of each, by the compiled kernel."""
     p = np.ascontiguousarray(motion.p, dtype=float)
     if free is None:
         run_lo, run_hi = np.zeros(1, dtype=np.int64), np.full(1, p.size - 1, dtype=np.int64)

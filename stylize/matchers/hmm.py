@@ -12,10 +12,27 @@ transition cost from state j at node i to state k at node i+1 is
 
     T(i, j, k) = | |p(j) - p(k)| - lambda |q(i) - q(i+1)| |   for k > j, infinite otherwise
 
-with lambda the ratio of the motion and example curves' lengths (the
-paper's formula, per frame so that curves of different durations compare;
-``lam`` overrides it).  The most probable (least-cost) state sequence is a
-smooth, monotonic correspondence of example points to motion frames.
+with lambda the ratio of the motion and example curves' lengths; ``lam``
+overrides it.  The most probable (least-cost) state sequence is a smooth,
+monotonic correspondence of example points to motion frames.
+
+The two forms (``hmm_form``)
+    ``"free"`` (today's default): lambda is the ratio of the curves' RMS
+    increments per motion frame, ``sqrt(mean dp^2) / sqrt(mean dq^2)``, so
+    that curves of different durations compare, and the band (below) is part
+    of the model: no jump is longer.  ``"paper"``: lambda as the paper defines
+    it, the ratio of sums
+
+        lambda = sqrt(sum_i (p(i) - p(i+1))^2) / sqrt(sum_j (q(j) - q(j+1))^2)   (paper, eq. for lambda)
+
+    over the whole motion curve P (its smoothed samples, every frame) and the
+    whole example curve Q the segment was cut from (sampled once per motion
+    frame, as the free form samples it) (:func:`paper_lambda`); and T is finite
+    for every forward jump k > j, the band only the largest jump the banded
+    recursion considers, so the form is exact when ``band >= M - 1``
+    (tests/test_matchers_paper_forms.py,
+    ``test_paper_form_with_a_full_band_is_the_exact_viterbi``).  In both forms
+    I = [1, 0, ..., 0] as below: every path starts at the chain's first node.
 
 Subsequence matching
     ``I = [1, 0, ..., 0]`` pins the first node to the first state of the
@@ -28,8 +45,9 @@ The band
     Jumps ``k - j`` are limited to ``1..band`` (the example may run at up to
     ``band / hmm_step`` times and down to ``1 / hmm_step`` of its own speed),
     so a pass costs O(n * M * band) rather than O(n * M^2); it is exact when
-    ``band >= M - 1``.  Equal costs go to the longest jump (the earliest
-    previous state), as in the reference ``tests/naive/viterbi.py``.
+    ``band >= M - 1`` (in the paper form the band is only that truncation).
+    Equal costs go to the longest jump (the earliest previous state), as in
+    the reference ``tests/naive/viterbi.py``.
 
 Threshold scale: path cost per node divided by the channel's range.
 
@@ -49,7 +67,12 @@ Guarantees, each checked in tests/test_matchers_hmm.py:
 - :func:`profiles_many` gives each request the profiles :func:`profiles`
   gives it: the test compares the distances, starts and time maps of every
   span within the threshold, to the bit
-  (``test_lock_step_of_several_motion_curves_equals_one_at_a_time``).
+  (``test_lock_step_of_several_motion_curves_equals_one_at_a_time``);
+- the paper form's lambda is the paper's formula computed term by term
+  (tests/naive/viterbi.py, ``paper_lambda``) to 1e-12, and with ``lam`` given
+  the two forms are the same to the bit
+  (tests/test_matchers_paper_forms.py, ``test_paper_lambda_is_the_ratio_of_sums``,
+  ``test_the_forms_differ_only_in_lambda_at_one_band``).
 """
 
 from __future__ import annotations
@@ -66,11 +89,29 @@ from stylize.matchers.hmm_chains import features, node_indices, viterbi_batch, v
 from stylize.motion import MotionCurve
 from stylize.params import Params
 from stylize.queries import Profile, Query
+from stylize.segmentation import ExampleSegment
 
 #: the Params fields this matcher reads (stylize.matchers.Matcher); defaults are Params'
-PARAMETERS: tuple[str, ...] = ("band", "hmm_step", "feature_frames", "lam", "threshold")
+PARAMETERS: tuple[str, ...] = ("band", "hmm_step", "feature_frames", "lam", "threshold", "hmm_form")
 TAKES_FREE = True  # it solves the chains on the runs the coverage has not covered
 _D = Params()
+FORMS = ("free", "paper")
+
+
+def paper_lambda(p: NDArray[np.float64], segment: ExampleSegment) -> float:
+    """The paper's lambda: ``sqrt(sum dp^2) / sqrt(sum dq^2)`` (module docstring; 1 if either is 0).
+
+    ``p`` are the motion curve's samples; q is ``segment``'s whole example curve sampled
+    once per motion frame (the samples of :func:`stylize.segmentation.step_rms`, whose RMS
+    ``segment.curve_step_rms`` is: the sum is that RMS squared times the increments).
+    """
+    p_len = float(np.sqrt(np.sum(np.diff(p) ** 2)))
+    curve = segment.parent
+    if len(curve) < 2:
+        return 1.0
+    n_q = max(2, round((curve.end - curve.start) / segment.fps * segment.motion_fps) + 1)
+    q_len = segment.curve_step_rms * float(np.sqrt(n_q - 1))
+    return p_len / q_len if q_len > 0 and p_len > 0 else 1.0
 
 
 def profiles(
@@ -83,8 +124,11 @@ def profiles(
     lam: float | None = _D.lam,
     free: NDArray[np.bool_] | None = None,
     threshold: float | None = None,
+    hmm_form: str = _D.hmm_form,
 ) -> list[Profile]:
     """Viterbi profiles: for every query and end frame, the best path's cost per node / range.
+
+    ``hmm_form`` is "free" or "paper" (module docstring).
 
     Only the scale-1 query of each segment is needed (the path does the
     scaling); others are matched too if given.  ``free`` (optional, one
@@ -96,7 +140,7 @@ def profiles(
     are then ``inf`` instead of values above the threshold, which the
     coverage could not accept anyway.
     """
-    prep = _prepare(motion, queries, band, hmm_step, feature_frames, lam, free, threshold)
+    prep = _prepare(motion, queries, band, hmm_step, feature_frames, lam, free, threshold, hmm_form)
     if prep is None:
         return []
     out = viterbi_batch(*prep.viterbi_args(), band, np.float32, prep.breaks, prep.bound)
@@ -114,7 +158,8 @@ def profiles_many(requests: Sequence[tuple[MotionCurve, Sequence[Query], dict]])
     preps = []
     bands = set()
     for motion, queries, kw in requests:
-        o = {k: kw[k] for k in ("band", "hmm_step", "feature_frames", "lam", "free", "threshold") if k in kw}
+        names = ("band", "hmm_step", "feature_frames", "lam", "free", "threshold", "hmm_form")
+        o = {k: kw[k] for k in names if k in kw}
         bands.add(o.get("band", _D.band))
         preps.append(_prepare(motion, queries, **o))
     if len(bands) > 1:
@@ -226,10 +271,13 @@ def _prepare(
     lam: float | None = _D.lam,
     free: NDArray[np.bool_] | None = None,
     threshold: float | None = None,
+    hmm_form: str = _D.hmm_form,
 ) -> _Prepared | None:
     """Chains, states, breaks and bound of :func:`profiles` (None if there is nothing to solve)."""
     if band < 1 or hmm_step < 1:
         raise ToonfaceError(f"HMM: band ({band}) and hmm_step ({hmm_step}) must be at least 1")
+    if hmm_form not in FORMS:
+        raise ToonfaceError(f"HMM: unknown hmm_form {hmm_form!r} (use {' or '.join(FORMS)})")
     if not queries:
         return None
     h = float(feature_frames)
@@ -257,8 +305,13 @@ def _prepare(
         o += ix.size
     lams = []
     for qq in queries:
-        qs = qq.segment.curve_step_rms
-        lams.append(lam if lam is not None else (p_step / qs if qs > 0 and p_step > 0 else 1.0))
+        if lam is not None:
+            lams.append(lam)
+        elif hmm_form == "paper":
+            lams.append(paper_lambda(motion.smooth, qq.segment))
+        else:
+            qs = qq.segment.curve_step_rms
+            lams.append(p_step / qs if qs > 0 and p_step > 0 else 1.0)
     ends = np.arange(motion.n)
     # Only states on runs still uncovered can take part in a new match: solve on those alone.
     states = ends

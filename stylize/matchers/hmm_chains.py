@@ -162,7 +162,7 @@ def viterbi_multi(
     cost = np.empty((S, m), dtype=dtype)
     start = np.empty((S, m), dtype=np.int64)
     room = int(np.sum((lens - 1) * ms[mot]))
-    backs = np.empty(room, dtype=np.int16)
+    backs = np.empty(room, dtype=back_dtype(D))
     back_at = np.empty(S, dtype=np.int64)
     viterbi_chains(PM, JM, ms, mot, PQ, DQ, qoff, limit, use, cost, start, backs, back_at)
 
@@ -176,6 +176,11 @@ def viterbi_multi(
         return states
 
     return [cost[s, : ms[mot[s]]] for s in range(S)], [start[s, : ms[mot[s]]] for s in range(S)], back
+
+
+def back_dtype(D: int) -> type:
+    """The back pointers' type: int16 holds jumps up to 32767, int32 beyond (a band that wide)."""
+    return np.int16 if D <= np.iinfo(np.int16).max else np.int32
 
 
 def _jump_costs(

@@ -20,6 +20,22 @@ Threshold and ranking (the scale is per sample: distance / sqrt(n))
     all have MINDIST 0, and long segments of the wrong shape would be
     accepted first).  Equal distances go to the smaller MINDIST.
 
+Ranking (``sax_rank``)
+    ``"exact"`` (above) ranks by the exact distance; ``"mindist"`` ranks by
+    MINDIST / sqrt(n), SAX's own approximation, and keeps the exact distance
+    only as the threshold check (a window is a candidate where both are
+    within ``threshold``) and to order equal MINDISTs: ``dist`` and
+    ``tiebreak`` change places (:func:`_ranked`).
+
+Keogh's scaling (``scaling="keogh"``, a :class:`~stylize.queries.KeoghQuery`)
+    q_l and q_r are matched by these profiles (a part of fewer samples than
+    ``paa`` with one PAA cell per sample), each start where q_l matches is
+    paired with q_r's best placement (:mod:`stylize.matchers.keogh`), and the
+    candidate's exact distance and MINDIST are those of the whole query with
+    its middle stretched (``whole_sax`` of the Keogh kernel), ranked as
+    ``sax_rank`` says.  SAX does not take the coverage's uncovered edges, so
+    a candidate may cross a covered edge (the coverage then skips it).
+
 Flat curves
     A window (or query) whose standard deviation is below ``FLAT`` times the
     channel's range is not normalised (its z-normalisation is all zeros),
@@ -47,7 +63,14 @@ Guarantees, each checked in tests/test_matchers_sax.py:
   ``test_compiled_profiles_equal_the_numpy_form_on_a_strided_motion_curve``);
 - more PAA cells than a query's samples, or none, is a
   :class:`~common.errors.ToonfaceError`
-  (``test_more_paa_segments_than_samples_or_none_are_project_errors``).
+  (``test_more_paa_segments_than_samples_or_none_are_project_errors``);
+- ``sax_rank="mindist"`` gives MINDIST where the exact form gives a finite
+  distance, and inf elsewhere (``test_mindist_rank_swaps_dist_and_tiebreak``),
+  and the coverage then accepts the window of smallest MINDIST
+  (``test_mindist_rank_accepts_the_smallest_mindist``), both in
+  tests/test_matchers_paper_forms.py; Keogh's candidates are those of the
+  loops of tests/naive/keogh.py (tests/test_matchers_keogh.py,
+  ``test_sax_keogh_profiles_equal_the_naive_loops``).
 """
 
 from __future__ import annotations
@@ -59,7 +82,9 @@ from numpy.typing import NDArray
 
 from common.errors import ToonfaceError
 from stylize._pairwise import PAIRWISE_MAX
+from stylize.matchers._keogh_kernel import whole_sax
 from stylize.matchers._sax_kernel import sax_profiles
+from stylize.matchers.keogh import keogh_profiles, split_keogh, variant_sizes
 from stylize.matchers.sax_words import (
     _mean_std_rows,
     _mindists,
@@ -77,15 +102,16 @@ from stylize.matchers.sax_words import window_words as window_words
 from stylize.matchers.sax_words import znorm as znorm
 from stylize.motion import MotionCurve
 from stylize.params import DEFAULT_THRESHOLD, Params
-from stylize.queries import Profile, Query
+from stylize.queries import KeoghQuery, Profile, Query
 
 #: the Params fields this matcher reads (stylize.matchers.Matcher); defaults are Params'
-PARAMETERS: tuple[str, ...] = ("alphabet", "paa", "threshold")
+PARAMETERS: tuple[str, ...] = ("alphabet", "paa", "threshold", "sax_rank")
 TAKES_FREE = False  # it computes every span; the coverage skips those over covered edges
 _D = Params()
 
 FLAT = 0.01
 DENSE = 0.25  # above this fraction of windows passing MINDIST, exact distances by one matrix product
+RANKS = ("exact", "mindist")
 
 
 def profiles_numpy(
@@ -177,8 +203,90 @@ def profiles(
     alphabet: int = _D.alphabet,
     paa: int = _D.paa,
     threshold: float = DEFAULT_THRESHOLD["sax"],
+    sax_rank: str = _D.sax_rank,
 ) -> list[Profile]:
-    """SAX profiles of every query (module docstring).
+    """SAX profiles of every query (module docstring), ranked as ``sax_rank`` says.
+
+    Plain queries go to :func:`_exact_profiles`; :class:`~stylize.queries.KeoghQuery`
+    ones to :func:`stylize.matchers.keogh.keogh_profiles`.  With ``sax_rank="exact"``
+    (the default) and no Keogh query this is :func:`_exact_profiles` itself.
+    """
+    if sax_rank not in RANKS:
+        raise ToonfaceError(f"SAX: unknown sax_rank {sax_rank!r} (use {' or '.join(RANKS)})")
+    plain, keogh = split_keogh(queries)
+    if not keogh:
+        out = _exact_profiles(motion, queries, alphabet=alphabet, paa=paa, threshold=threshold)
+        return out if sax_rank == "exact" else [_ranked(pr) for pr in out]
+    out = [None] * len(queries)
+    plain_q = [queries[i] for i in plain]
+    done = _exact_profiles(motion, plain_q, alphabet=alphabet, paa=paa, threshold=threshold)
+    for i, pr in zip(plain, done, strict=True):
+        out[i] = pr if sax_rank == "exact" else _ranked(pr)
+    done = _keogh(motion, [queries[i] for i in keogh], alphabet, paa, threshold, sax_rank)  # type: ignore[misc]
+    for i, pr in zip(keogh, done, strict=True):
+        out[i] = pr
+    return out  # type: ignore[return-value]
+
+
+def _ranked(pr: Profile) -> Profile:
+    """The profile ranked by MINDIST: ``dist`` = MINDIST where the exact form's ``dist`` is
+    finite (both within the threshold), inf elsewhere; ``tiebreak`` = the exact distance."""
+    ok = np.isfinite(pr.dist)
+    md = np.where(ok, pr.tiebreak, np.inf)
+    return Profile(pr.query, pr.starts, pr.ends, md, pr.dist, pr.path, pr.scales)
+
+
+def _keogh(
+    motion: MotionCurve,
+    queries: Sequence[KeoghQuery],
+    alphabet: int,
+    paa: int,
+    threshold: float,
+    sax_rank: str,
+) -> list[Profile]:
+    """Keogh's candidates (module docstring): parts by :func:`profiles`, wholes by ``whole_sax``."""
+    bp = breakpoints(alphabet)
+    sq = _sq_table(alphabet)
+    p = np.ascontiguousarray(motion.p, dtype=np.float64)
+    flat = FLAT * motion.range
+    for kq in queries:
+        if paa > kq.left + int(kq.mids[0]) + kq.right + 1:
+            raise ToonfaceError(
+                f"SAX: w={paa} PAA segments is more than the "
+                f"{kq.left + int(kq.mids[0]) + kq.right + 1} samples of a segment"
+            )
+
+    def parts(pqs: list[Query]) -> list[Profile]:
+        got: list[Profile | None] = [None] * len(pqs)
+        by_w: dict[int, list[int]] = {}
+        for i, pq in enumerate(pqs):
+            by_w.setdefault(min(paa, pq.m), []).append(i)
+        for w, idx in by_w.items():
+            sub = [pqs[i] for i in idx]
+            rows = profiles(motion, sub, alphabet=alphabet, paa=w, threshold=threshold, sax_rank=sax_rank)
+            for i, pr in zip(idx, rows, strict=True):
+                got[i] = pr
+        return got  # type: ignore[return-value]
+
+    def whole(kq: KeoghQuery, starts: NDArray[np.int64], vidx: NDArray[np.int64]):
+        ed, md = whole_sax(p, kq.flat, kq.first, variant_sizes(kq), starts, vidx, paa, bp, sq, flat)
+        ok = (ed <= threshold) & (md <= threshold)
+        if sax_rank == "exact":
+            return np.where(ok, ed, np.inf), md
+        return np.where(ok, md, np.inf), ed
+
+    return keogh_profiles(motion, queries, parts, whole)
+
+
+def _exact_profiles(
+    motion: MotionCurve,
+    queries: Sequence[Query],
+    *,
+    alphabet: int = _D.alphabet,
+    paa: int = _D.paa,
+    threshold: float = DEFAULT_THRESHOLD["sax"],
+) -> list[Profile]:
+    """SAX profiles of plain queries ranked by the exact distance (module docstring).
 
     One compiled pass (:func:`stylize.matchers._sax_kernel.sax_profiles`) for
     every query shorter than the motion curve.  A query as long as the

@@ -1,7 +1,11 @@
-"""Full O(n * M^2) Viterbi, every jump k > j allowed: reference for stylize/matchers/hmm.py."""
+"""Full O(n * M^2) Viterbi, every jump k > j allowed, and the paper's lambda.
+
+References for stylize/matchers/hmm.py.
+"""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 
@@ -36,3 +40,10 @@ def viterbi(phi_p, p, phi_q, q, lam):
                 new_paths.append([*paths[arg], k])
         cost, paths = new_cost, new_paths
     return cost, paths
+
+
+def paper_lambda(p, q):
+    """The paper's lambda, term by term: sqrt(sum (p(i) - p(i+1))^2) / sqrt(sum (q(j) - q(j+1))^2)."""
+    num = math.sqrt(sum((a - b) ** 2 for a, b in itertools.pairwise(p)))
+    den = math.sqrt(sum((a - b) ** 2 for a, b in itertools.pairwise(q)))
+    return num / den
