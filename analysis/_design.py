@@ -217,6 +217,7 @@ def cell_means(
                 path=source,
             )
         between_levels[f] = left
+    _check_error_term(data, subject, subjects, btab, dropped, source)
     return CellMeans(
         y=means[keep].astype(float),
         subjects=subjects,
@@ -226,4 +227,35 @@ def cell_means(
         n_obs=counts[keep],
         dropped=dropped,
         dv=dv,
+    )
+
+
+def _check_error_term(
+    data: pd.DataFrame,
+    subject: str,
+    subjects: list[str],
+    btab: pd.DataFrame,
+    dropped: list[str],
+    source: str,
+) -> None:
+    """Raise if the participants left cannot estimate an error term (no more of them than groups).
+
+    The message names every participant left and the file(s) their rows come
+    from (the ``source_file`` column :func:`analysis.responses.load_responses`
+    adds), else ``source``.  Tested in ``tests/test_analysis_errors.py``.
+    """
+    groups = len(btab.drop_duplicates()) if len(btab.columns) else 1
+    if len(subjects) > groups:
+        return
+    if "source_file" in data.columns:
+        files = data.groupby(data[subject].astype(str), sort=False)["source_file"].unique()
+        who = [f"{s} ({' and '.join(map(str, files.get(s, [source])))})" for s in subjects]
+    else:
+        who = [f"{s} ({source})" for s in subjects]
+    left_out = f"; left out for missing cells: {', '.join(dropped)}" if dropped else ""
+    raise ToonfaceError(
+        f"{len(subjects)} participant(s) cannot estimate an error term: {', '.join(who)}; "
+        f"the model has {groups} group(s) of participants and needs more participants than groups"
+        f"{left_out} (add participants or leave between factors out)",
+        path=source,
     )

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from common.atomic import atomic_write
+from common.atomic import atomic_write, output_folder
 from common.cli import Parser, subcommands
 from common.errors import ToonfaceError
 from data_schema.names import EXPERIMENTS
@@ -119,7 +119,7 @@ def _check_scale(data: pd.DataFrame, dv: str, scale: str, path: Path) -> None:
 
 def _emit(doc: dict, args: argparse.Namespace, text: str) -> None:
     if args.out:
-        with atomic_write(args.out) as fh:
+        with output_folder(args.out.parent), atomic_write(args.out) as fh:
             json.dump(doc, fh, indent=1, allow_nan=False)
     if args.json and not args.out:
         json.dump(doc, sys.stdout, indent=1, allow_nan=False)
@@ -139,15 +139,15 @@ def main(argv: list[str] | None = None) -> int:
     if args.cmd == "tables":
         from analysis.tables import make_tables
 
-        args.out.mkdir(parents=True, exist_ok=True)
-        res = make_tables(
-            args.responses,
-            args.experiment,
-            args.out,
-            corrected=args.corrected,
-            alpha=args.alpha,
-            ss_type=args.ss_type,
-        )
+        with output_folder(args.out):  # checked first; removed again if it was new and the tables fail
+            res = make_tables(
+                args.responses,
+                args.experiment,
+                args.out,
+                corrected=args.corrected,
+                alpha=args.alpha,
+                ss_type=args.ss_type,
+            )
         n = 1 if args.experiment == "unrefined" else 2
         print((args.out / f"table{n}.md").read_text())
         for q, who in res["dropped_participants"].items():
@@ -202,14 +202,14 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     from analysis.figures import keyframe_figure, rating_figures
 
-    args.out.mkdir(parents=True, exist_ok=True)
-    written = []
-    if args.responses:
-        written += rating_figures(args.responses, args.experiment, args.out)
-    if args.reports:
-        written.append(keyframe_figure(args.reports, args.out / "figure3_keyframes.png"))
-    if not written:
+    if not args.responses and not args.reports:
         raise ToonfaceError("give response files and/or --reports")
+    written = []
+    with output_folder(args.out):
+        if args.responses:
+            written += rating_figures(args.responses, args.experiment, args.out)
+        if args.reports:
+            written.append(keyframe_figure(args.reports, args.out / "figure3_keyframes.png"))
     for p in written:
         print(p)
     return 0

@@ -140,7 +140,7 @@ def make_tables(
     if not out.is_dir():
         raise ToonfaceError("output folder does not exist", path=out)
     data = experiment_data(load_responses(responses), experiment)
-    source = str(responses) if isinstance(responses, (str, Path)) else "responses"
+    source = str(responses) if isinstance(responses, (str, Path)) else ", ".join(map(str, responses))
     n = TABLE_NUMBER[experiment]
     rows, sphericity, dropped, n_part, docs = [], [], {}, {}, {}
     for q in QUESTIONS:
@@ -196,8 +196,7 @@ def make_tables(
         with atomic_write(out / name) as fh:
             json.dump(doc, fh, indent=1, allow_nan=False)
         files.append(out / name)
-    title = f"Table {n}. {TITLES[experiment]}"
-    files += _write_table(rows, out / f"table{n}", title, corrected)
+    files += _write_table(rows, out / f"table{n}", n, TITLES[experiment], corrected)
     summary = {
         "experiment": experiment,
         "corrected": corrected,
@@ -219,11 +218,38 @@ def _finite_or_none(x: float) -> float | None:
 
 
 HEAD = ("Variable", "Effect", "F-test", "Post hoc analysis")
+# the LaTeX table's columns as fractions of the line: Variable, Effect and the F-test wrap in
+# fixed columns, the post hoc sentence takes the rest; \hspace{0pt} lets TeX hyphenate a
+# column's first word (it never hyphenates the first word of a paragraph otherwise)
+TEX_WIDTHS = (0.15, 0.18, 0.2, 0.47)
 
 
-def _write_table(rows: list[dict], stem: Path, title: str, corrected: bool) -> list[Path]:
+def _tex_columns() -> str:
+    col = r">{\raggedright\arraybackslash\hspace{0pt}}p{\dimexpr %.2f\linewidth-2\tabcolsep\relax}"
+    return "".join(col % w for w in TEX_WIDTHS)
+
+
+def _tex_f_test(text: str) -> str:
+    """``F(4, 64) = 36.633, p ≈ 0`` as two pieces of math TeX may break between (and after ``=``)."""
+    f_part, _, p_part = text.partition(", p")
+    out = "$" + f_part + "$"
+    if p_part:
+        out += ", $p" + p_part.replace("≈", "\\approx") + "$"
+    return out
+
+
+def _write_table(rows: list[dict], stem: Path, number: int, title: str, corrected: bool) -> list[Path]:
+    r"""Write ``table<N>.md``, ``.csv`` and ``.tex``.
+
+    The LaTeX is a ``longtable`` (the post hoc sentences make it longer than a
+    page; it breaks across pages, the header repeated) for a document that
+    loads ``longtable`` and ``array``; every column wraps within its share of
+    ``\linewidth``.  Its caption is the title alone, so LaTeX numbers it
+    "Table N" once.  ``tests/test_analysis_latex.py`` compiles it with pdflatex
+    (no overfull lines, no errors).
+    """
     note = "Greenhouse-Geisser corrected df and p." if corrected else "Uncorrected df, as the paper reports."
-    md = [f"**{title}**", "", "| " + " | ".join(HEAD) + " |", "|" + "---|" * len(HEAD)]
+    md = [f"**Table {number}. {title}**", "", "| " + " | ".join(HEAD) + " |", "|" + "---|" * len(HEAD)]
     md += ["| " + " | ".join(str(r[h]).replace("|", "\\|") for h in HEAD) + " |" for r in rows]
     md += ["", f"{note} Effects with p < alpha; post hoc: Newman-Keuls.", ""]
     with atomic_write(stem.with_suffix(".md")) as fh:
@@ -236,26 +262,60 @@ def _write_table(rows: list[dict], stem: Path, title: str, corrected: bool) -> l
         for r in rows:
             last = r["Variable"] or last
             w.writerow({**{c: r[c] for c in cols}, "Variable": last})
+    head = " & ".join(HEAD) + " \\\\"
     tex = [
-        "\\begin{table}",
-        f"\\caption{{{_tex(title)}}}",
-        "\\begin{tabular}{llll}",
+        f"% Table {number} of toonface analyze tables; needs \\usepackage{{longtable,array}} in the preamble",
+        "\\begingroup\\small",
+        f"\\begin{{longtable}}{{{_tex_columns()}}}",
+        f"\\caption{{{_tex(title)}}}\\label{{tab:toonface-table{number}}} \\\\",
         "\\hline",
-        " & ".join(HEAD) + " \\\\",
+        head,
         "\\hline",
+        "\\endfirsthead",
+        "\\multicolumn{4}{l}{\\tablename~\\thetable{} (continued)} \\\\",
+        "\\hline",
+        head,
+        "\\hline",
+        "\\endhead",
+        "\\hline",
+        "\\endfoot",
+        "\\hline",
+        f"\\multicolumn{{4}}{{p{{\\dimexpr\\linewidth-2\\tabcolsep\\relax}}}}{{\\footnotesize {_tex(note)} "
+        "Effects with $p < \\alpha$; post hoc: Newman-Keuls.} \\\\",
+        "\\endlastfoot",
     ]
     for r in rows:
-        ftex = "$" + r["F-test"].replace("≈", "\\approx") + "$"
-        tex.append(
-            " & ".join([_tex(r["Variable"]), _tex(r["Effect"]), ftex, _tex(r["Post hoc analysis"])]) + " \\\\"
-        )
-    tex += ["\\hline", "\\end{tabular}", "\\end{table}", ""]
+        cells = [
+            _tex(r["Variable"]),
+            _tex(r["Effect"]),
+            _tex_f_test(r["F-test"]),
+            _tex(r["Post hoc analysis"]),
+        ]
+        tex.append(" & ".join(cells) + " \\\\")
+    tex += ["\\end{longtable}", "\\endgroup", ""]
     with atomic_write(stem.with_suffix(".tex")) as fh:
         fh.write("\n".join(tex))
     return [stem.with_suffix(s) for s in (".md", ".csv", ".tex")]
 
 
+_TEX_SPECIAL = {
+    "\\": "\\textbackslash{}",
+    "&": "\\&",
+    "%": "\\%",
+    "$": "\\$",
+    "#": "\\#",
+    "_": "\\_",
+    "{": "\\{",
+    "}": "\\}",
+    "~": "\\textasciitilde{}",
+    "^": "\\textasciicircum{}",
+    "≈": "$\\approx$",
+    "<": "$<$",
+    ">": "$>$",
+    "−": "$-$",
+}
+
+
 def _tex(s: str) -> str:
-    for a, b in (("\\", "\\textbackslash{}"), ("&", "\\&"), ("%", "\\%"), ("_", "\\_"), ("#", "\\#")):
-        s = s.replace(a, b)
-    return s.replace("≈", "$\\approx$").replace("<", "$<$").replace(">", "$>$")
+    """Text for a LaTeX document: every special character escaped, one pass (no double escaping)."""
+    return "".join(_TEX_SPECIAL.get(ch, ch) for ch in s)

@@ -3,6 +3,10 @@
 Data go to a temporary file in the destination folder, are flushed and
 fsync'ed, and the temporary file is renamed over the destination only when
 writing succeeded (``os.replace`` is atomic on POSIX).
+
+Output *folders* are guarded by :func:`output_folder`: checked before any
+work starts, created, and removed again if the work fails, so a failed
+command leaves no empty or half-filled folder behind.
 """
 
 from __future__ import annotations
@@ -85,3 +89,99 @@ def atomic_path(path: str | Path) -> contextlib.AbstractContextManager[Path]:
             raise
 
     return _ctx()
+
+
+def _nearest_existing(path: Path) -> Path:
+    """``path`` itself or its closest ancestor that exists (``Path('.')`` at the end of a relative path)."""
+    probe = path
+    while not probe.exists():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    return probe
+
+
+def check_output_folder(path: str | Path) -> Path:
+    """Check that ``path`` is, or can be created as, a folder this process may write; create nothing.
+
+    The check is a real write (a temporary file made and removed in the folder,
+    or in its nearest existing ancestor when the folder does not exist yet), so
+    it also holds for root on a read-only file system or under dropped
+    capabilities, where ``os.access`` answers wrongly.
+
+    Raises
+    ------
+    ToonfaceError
+        One line naming the folder: it is a file, an ancestor is a file, or it
+        cannot be written or created (permission, read-only file system, ...).
+        Tested in ``tests/test_study_output.py``.
+    """
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ToonfaceError("output folder exists and is not a folder", path=path)
+    existing = _nearest_existing(Path(os.path.abspath(path)))
+    if not existing.is_dir():
+        raise ToonfaceError(f"cannot create the output folder: {existing} is a file, not a folder", path=path)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".toonface-write-check.", dir=existing)
+    except OSError as exc:
+        what = "is not writable" if path.exists() else f"cannot be created ({existing} is not writable)"
+        raise ToonfaceError(f"output folder {what}: {exc.strerror or exc}", path=path) from None
+    os.close(fd)
+    os.unlink(tmp)
+    return path
+
+
+class OutputFolder(os.PathLike):
+    """The folder :func:`output_folder` guards: a path, and :meth:`keep` to keep it whatever happens."""
+
+    def __init__(self, path: Path, created: Path | None) -> None:
+        self.path = path
+        self.created = created  # the topmost folder this guard created (None: it existed)
+        self.kept = False
+
+    def __fspath__(self) -> str:
+        return str(self.path)
+
+    def keep(self) -> None:
+        """From now on the folder stays even if the block fails (it holds data that must not be lost)."""
+        self.kept = True
+
+
+@contextlib.contextmanager
+def output_folder(path: str | Path) -> Iterator[OutputFolder]:
+    """Guard an output folder: check it before any work, create it, remove it again if the block fails.
+
+    On entry :func:`check_output_folder` runs (nothing is created when it
+    fails), then the folder and any missing parents are created.  If the
+    block raises, every folder this guard created is removed with what the
+    block wrote into it -- unless the block called ``keep()`` on the yielded
+    :class:`OutputFolder` (the study does once a participant's answer is in
+    it).  A folder that already existed is never removed.  For an output
+    *file*, guard its folder: ``with output_folder(out.parent): ...``.
+    An ``OSError`` while creating the folder becomes a one-line ToonfaceError.
+
+    Tested in ``tests/test_study_output.py``.
+    """
+    path = Path(path)
+    check_output_folder(path)
+    absolute = Path(os.path.abspath(path))
+    existing = _nearest_existing(absolute)
+    created = None
+    if existing != absolute:
+        created = existing / absolute.relative_to(existing).parts[0]
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ToonfaceError(
+                f"cannot create the output folder: {exc.strerror or exc}", path=path
+            ) from None
+    guard = OutputFolder(path, created)
+    try:
+        yield guard
+    except BaseException:
+        if created is not None and not guard.kept:
+            import shutil
+
+            shutil.rmtree(created, ignore_errors=True)
+        raise

@@ -44,7 +44,8 @@ RESPONSE_SCHEMA = pa.DataFrameSchema(
     {
         "participant": pa.Column(str, pa.Check.str_matches(r"^[A-Za-z0-9-]+$")),
         "sex": pa.Column(str),
-        "age": pa.Column(int, pa.Check.in_range(0, 130), nullable=True, coerce=True),
+        # a nullable integer: a participant may not give their age (pandas' int64 cannot hold NaN)
+        "age": pa.Column(pd.Int64Dtype(), pa.Check.in_range(0, 130), nullable=True, coerce=True),
         "group": pa.Column(int, pa.Check.ge(1), coerce=True),
         "experiment": pa.Column(str, pa.Check.isin(["unrefined", "refined"])),
         "exp1_participant": pa.Column(str),
@@ -68,20 +69,64 @@ RESPONSE_SCHEMA = pa.DataFrameSchema(
 )
 
 
+def _failure(exc: pa.errors.SchemaError | pa.errors.SchemaErrors) -> tuple[int | None, str, str]:
+    """(0-based row or None, column, what is wrong) of the first failure pandera reports."""
+    fc = getattr(exc, "failure_cases", None)
+    first = fc.iloc[0] if fc is not None and len(fc) else None
+    idx = None
+    if first is not None and "index" in fc:
+        i = first["index"]
+        if i is not None and i == i:
+            idx = int(i)
+    if isinstance(exc, pa.errors.SchemaErrors):
+        col = str(first["column"]) if first is not None and "column" in fc else ""
+        value = first["failure_case"] if first is not None and "failure_case" in fc else None
+        check = str(first["check"]) if first is not None and "check" in fc else "the schema"
+        kind = {"coerce_dtype('int64')": "a whole number", "coerce_dtype('float64')": "a number"}.get(
+            check, f"valid ({check})"
+        )
+        if value is None or (isinstance(value, float) and value != value):
+            return idx, col, f"is empty (it must be {kind})"
+        return idx, col, f"{value!r} is not {kind}"
+    col = getattr(exc.schema, "name", None) or ""
+    return idx, col, str(exc).splitlines()[0]
+
+
 def validate_responses(df: pd.DataFrame, source: str | Path) -> pd.DataFrame:
-    """Validate a response table; raise ToonfaceError naming the file, row and column."""
+    """Validate a response table; raise ToonfaceError naming the file, row and column.
+
+    Both of pandera's errors become one line: ``SchemaError`` (a failed check)
+    and ``SchemaErrors`` (what pandera raises for a value it cannot coerce,
+    e.g. an empty rating, even with ``lazy=False``).  Tested in
+    ``tests/test_analysis_errors.py``.
+    """
     try:
         return RESPONSE_SCHEMA.validate(df, lazy=False)
-    except pa.errors.SchemaError as exc:
-        row = ""
-        fc = getattr(exc, "failure_cases", None)
-        if fc is not None and len(fc) and "index" in fc:
-            idx = fc["index"].iloc[0]
-            if idx is not None and idx == idx:
-                row = f" row {int(idx) + 2}"  # +1 header, +1 for 1-based lines
-        col = getattr(exc.schema, "name", None) or ""
-        msg = str(exc).splitlines()[0]
-        raise ToonfaceError(f"response table{row} column {col!r}: {msg}", path=source) from None
+    except (pa.errors.SchemaError, pa.errors.SchemaErrors) as exc:
+        idx, col, what = _failure(exc)
+        if idx is not None and idx == len(df) - 1 and _cut_short(source):
+            msg = (
+                f"response table line {idx + 2} is cut short (no newline at the end of the file: a session "
+                "killed while writing it; `toonface study run --resume` removes it, or delete the line): "
+                f"column {col!r} {what}"
+            )
+        else:
+            line = "" if idx is None else f" line {idx + 2}"  # +1 header, +1 for 1-based lines
+            msg = f"response table{line} column {col!r}: {what}"
+        raise ToonfaceError(msg, path=source) from None
+
+
+def _cut_short(source: str | Path) -> bool:
+    """True if ``source`` is a file whose last byte is not a newline."""
+    try:
+        with open(source, "rb") as fh:
+            fh.seek(0, 2)
+            if fh.tell() == 0:
+                return False
+            fh.seek(-1, 2)
+            return fh.read(1) != b"\n"
+    except OSError:
+        return False
 
 
 def read_responses(path: str | Path) -> pd.DataFrame:

@@ -139,6 +139,16 @@ class SimulationConfig(BaseModel):
     age_range: tuple[int, int] = Field(
         default=(19, 30), description="ages drawn uniformly (the paper: 19 to 30)"
     )
+    window_participants: int | None = Field(
+        default=None,
+        ge=0,
+        description=(
+            "simulated participants of each experiment whose session goes through the real PsychoPy "
+            "window (the others run the same trial loop, schedule and response store headless, in "
+            "milliseconds); default: one per group, so every run proves the experiment end to end; "
+            "0: none (no display needed)"
+        ),
+    )
     model: RatingModel = Field(default_factory=RatingModel, description="the rating model")
 
     @model_validator(mode="after")

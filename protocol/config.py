@@ -15,7 +15,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from common.atomic import atomic_write
+from common.atomic import atomic_write, output_folder
 from common.errors import ToonfaceError
 from data_schema.protocol import ProtocolConfig
 from protocol.tomlwrite import dumps_toml
@@ -118,14 +118,15 @@ def init_config(folder: str | Path, force: bool = False) -> list[Path]:
     folder = Path(folder)
     if folder.exists() and not folder.is_dir():
         raise ToonfaceError("exists and is not a folder", path=folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    written = []
-    for src in default_files():
-        dest = folder / src.name
-        if dest.exists() and not force:
+    for src in default_files():  # refused before anything is written
+        if (folder / src.name).exists() and not force:
             raise ToonfaceError(f"{src.name} already exists there (use --force to overwrite)", path=folder)
-        with atomic_write(dest, "wb") as fh:
-            with src.open("rb") as fin:
-                shutil.copyfileobj(fin, fh)
-        written.append(dest)
+    written = []
+    with output_folder(folder):  # checked writable first; removed again if a copy fails
+        for src in default_files():
+            dest = folder / src.name
+            with atomic_write(dest, "wb") as fh:
+                with src.open("rb") as fin:
+                    shutil.copyfileobj(fin, fh)
+            written.append(dest)
     return written

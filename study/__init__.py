@@ -9,6 +9,9 @@ Public API (imported lazily, so ``import study`` loads neither psychopy nor pand
 - :func:`simulated_rating` (``study.ratings``): the rating model of simulated participants.
 - :func:`simulate_participants` (``study.simulate``): simulated sessions of the real experiment.
 - :func:`run_session` (``study.experiment``, imports psychopy): one session in one window.
+- :func:`run_headless_session` (``study.headless``): a simulated participant's session, no window.
+- The checks before a session (``study.launch`` runs them in order): ``study.preflight``
+  (display, clips), ``study.audio`` (backend, device), ``study.session_setup`` (participant, resume).
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ _API = {
     "simulated_rating": "study.ratings",
     "simulate_participants": "study.simulate",
     "run_session": "study.experiment",
+    "run_headless_session": "study.headless",
 }
 
 __all__ = sorted(_API)

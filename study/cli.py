@@ -4,23 +4,27 @@
                             [--out conditions.csv]
     toonface study run --protocol P --clips M --participant P07 --sex female --age 23 [--group 2]
                        [--out responses/] [--resume] [--experiment refined --exp1-participant P07]
-                       [--windowed] [--simulate [--model ratings.toml]]
+                       [--fullscreen | --windowed] [--audio-device NAME]
+                       [--simulate [--model ratings.toml] [--headless]]
     toonface study simulate --protocol P --clips M --participants 18 --female 7 [--model ratings.toml]
                             --out responses/ [-j 2] [--experiment unrefined|refined] [--resume]
+                            [--window-participants N]
+    toonface study export-web --protocol P --clips M --out site/ --participants N   (study.web.cli)
+    toonface study import-web RESULTS... --out responses/                            (study.web.cli)
 
-Every input is checked (ids, sex, age, protocol, clips and their files,
-duplicate sessions) before psychopy is imported or a window opens.
+Every input is checked (protocol, clips and their files, output folder,
+display, audio, ids, an existing session) before the session file is
+created or a window opens (:mod:`study.launch`).
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 from common.cli import Parser, subcommands
-from common.errors import ToonfaceError
 from data_schema.names import EXPERIMENTS
+from study.web import cli as web_cli
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -60,9 +64,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--session", type=int, help="psych-DS session number (default 1 unrefined, 2 refined)")
     p.add_argument("--out", type=Path, default=Path("responses"), help="psych-DS dataset folder")
     p.add_argument("--resume", action="store_true", help="continue an interrupted session")
-    p.add_argument("--windowed", action="store_true", help="a window instead of fullscreen")
-    p.add_argument("--window-size", type=_size, help="window size WIDTHxHEIGHT (windowed)")
+    screen = p.add_mutually_exclusive_group()
+    screen.add_argument(
+        "--fullscreen",
+        action="store_true",
+        help="fullscreen, whatever the protocol's [study] fullscreen says",
+    )
+    screen.add_argument(
+        "--windowed", action="store_true", help="a window, whatever the protocol's [study] fullscreen says"
+    )
+    p.add_argument("--window-size", type=_size, help="window size WIDTHxHEIGHT (implies --windowed)")
+    p.add_argument(
+        "--audio-device", help="sound output device: its name or a unique part of it (default: the system's)"
+    )
     p.add_argument("--simulate", action="store_true", help="a simulated participant presses the keys")
+    p.add_argument(
+        "--headless", action="store_true", help="--simulate without a window (same trial loop and store)"
+    )
     p.add_argument(
         "--model", type=Path, help="rating model TOML for --simulate (default: [simulation.model])"
     )
@@ -73,6 +91,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--progress", action="store_true", help="print 'saved n/N' after every answer")
     p.add_argument("--quit-at", type=int, help=argparse.SUPPRESS)  # tests: ESC + Y at the n-th rating
     p.add_argument("--quit-at-clip", type=int, help=argparse.SUPPRESS)  # tests: ESC + Y during the n-th clip
+    p.add_argument("--announce-screens", action="store_true", help=argparse.SUPPRESS)  # tests: xdotool
+    p.add_argument("--skip-clip-decode", action="store_true", help=argparse.SUPPRESS)  # simulate's children
 
     p = sub.add_parser("simulate", help="simulated participants run the real experiment (under Xvfb)")
     common(p)
@@ -87,6 +107,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="resume interrupted sessions, skip complete ones")
     p.add_argument("--prefix", default="S", help="participant id prefix (S01, S02, ...)")
     p.add_argument("--window-size", type=_size, default=(320, 240), help="window size (default 320x240)")
+    p.add_argument(
+        "--window-participants",
+        type=int,
+        help="how many go through the real window (default: [simulation] window_participants)",
+    )
+    web_cli.add_commands(sub)
     return parser
 
 
@@ -100,7 +126,10 @@ def _schedule(args: argparse.Namespace) -> int:
     clips = find_clips(config, manifest, base, args.experiment, args.clips)
     schedule = build_schedule(config, clips, args.participant, args.group, args.experiment)
     if args.out:
-        write_conditions_csv(schedule, args.out)
+        from common.atomic import output_folder
+
+        with output_folder(args.out.parent):
+            write_conditions_csv(schedule, args.out)
     blocks = sorted({t.block for t in schedule.trials})
     per_block = ", ".join(f"block {b}: {sum(t.block == b for t in schedule.trials)} trials" for b in blocks)
     print(
@@ -110,100 +139,10 @@ def _schedule(args: argparse.Namespace) -> int:
     return 0
 
 
-def _ask_participant(args: argparse.Namespace) -> None:
-    """PsychoPy's dialog for the details not given on the command line."""
-    import subprocess
-
-    # Qt aborts the whole process when it cannot open a window (no display, missing
-    # xcb libraries): try it in a child first and fail with one line instead
-    probe = "from PyQt6 import QtWidgets; QtWidgets.QApplication([])"
-    proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60)
-    if proc.returncode != 0:
-        raise ToonfaceError(
-            "no participant dialog: Qt cannot open a window here (on Debian it needs libxcb-cursor0, "
-            "libxcb-icccm4, libxkbcommon-x11-0); give --participant, --sex and --age"
-        )
-    from psychopy import gui
-
-    info = {"participant": args.participant or "", "sex": ["female", "male", "other"], "age": args.age or ""}
-    dlg = gui.DlgFromDict(info, title="toonface study", sortKeys=False)
-    if not dlg.OK:
-        raise ToonfaceError("the participant dialog was cancelled")
-    args.participant = str(info["participant"]).strip()
-    args.sex = info["sex"]
-    try:
-        args.age = int(info["age"]) if str(info["age"]).strip() else None
-    except ValueError:
-        raise ToonfaceError(f"age {info['age']!r} is not a whole number") from None
-
-
 def _run(args: argparse.Namespace) -> int:
-    from study.session_setup import prepare_session
+    from study.launch import run_command
 
-    if args.participant is None or args.sex is None:
-        if args.simulate:
-            raise ToonfaceError("--simulate needs --participant and --sex")
-        _ask_participant(args)
-    model = None
-    if args.simulate:
-        from study.config import load_rating_model, load_study_config
-
-        model = (
-            load_rating_model(args.model) if args.model else load_study_config(args.protocol).simulation.model
-        )
-    prepared = prepare_session(
-        args.protocol,
-        args.clips,
-        args.out,
-        args.participant,
-        args.sex,
-        args.age,
-        group=args.group,
-        experiment=args.experiment,
-        exp1_participant=args.exp1_participant,
-        session=args.session,
-        resume=args.resume,
-    )
-    progress = None
-    if args.progress or args.simulate:
-
-        def progress(n: int, total: int) -> None:
-            print(f"saved {n}/{total}", flush=True)
-
-    try:
-        from study.experiment import ParticipantInfo, SimulatedParticipant, run_session
-    except BaseException:
-        prepared.store.close()
-        raise
-    info = ParticipantInfo(**prepared.fields)
-    config = prepared.protocol.study
-    responder = None
-    if model is not None:
-        from study.simulate import check_model_covers
-
-        check_model_covers(model, prepared.schedule)
-        responder = SimulatedParticipant(
-            model, prepared.schedule.seed, info, quit_at=args.quit_at, quit_at_clip=args.quit_at_clip
-        )
-    frame_step = args.frame_step or (model.frame_step if model is not None else 1)
-    result = run_session(
-        config,
-        prepared.schedule,
-        info,
-        prepared.store,
-        responder,
-        fullscreen=False if (args.windowed or args.simulate) else None,
-        window_size=args.window_size,
-        realtime=args.realtime or not args.simulate,
-        frame_step=frame_step,
-        progress=progress,
-    )
-    state = "complete" if result.completed else ("quit by participant" if result.quit else "incomplete")
-    print(
-        f"{info.participant}: {state}, {result.on_disk}/{result.planned} answers in {prepared.store.path}",
-        file=sys.stderr,
-    )
-    return 0
+    return run_command(args)
 
 
 def _simulate(args: argparse.Namespace) -> int:
@@ -223,6 +162,7 @@ def _simulate(args: argparse.Namespace) -> int:
         from_participants=listed,
         prefix=args.prefix,
         window_size=args.window_size,
+        window_participants=args.window_participants,
     )
     print(f"{len(paths)} sessions in {args.out}")
     return 0
@@ -230,4 +170,6 @@ def _simulate(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.command in web_cli.COMMANDS:
+        return web_cli.run(args)
     return {"schedule": _schedule, "run": _run, "simulate": _simulate}[args.command](args)

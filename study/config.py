@@ -1,21 +1,25 @@
 """Read the study part of a protocol TOML: the ``[study]`` and ``[simulation]`` tables.
 
 The models and their defaults are :mod:`data_schema.study`; this module reads
-TOML files into them with one-line errors naming the file and the key.
+TOML files into them with one-line errors naming the file and the key.  The
+study commands refuse what ``protocol run`` refuses (unknown top-level keys,
+bad values in the other tables), so a typo is caught before a participant sits down.
 """
 
 from __future__ import annotations
 
 import tomllib
 from pathlib import Path
+from typing import Annotated
 
-from pydantic import ValidationError
+from pydantic import TypeAdapter, ValidationError
 
 from common.errors import ToonfaceError
+from data_schema.protocol import ProtocolConfig
 from data_schema.simulation import RatingModel, SimulationConfig
 from data_schema.study import StudyConfig, StudyProtocol
 
-__all__ = ["load_rating_model", "load_study_config", "study_protocol_from_dict"]
+__all__ = ["check_protocol_tables", "load_rating_model", "load_study_config", "study_protocol_from_dict"]
 
 
 def _read_toml(path: Path) -> dict:
@@ -62,14 +66,44 @@ def study_protocol_from_dict(raw: dict, source: str | Path = "<protocol>") -> St
     return StudyProtocol(study=study, simulation=simulation)
 
 
+def check_protocol_tables(raw: dict, source: str | Path = "<protocol>") -> None:
+    """Refuse what ``protocol run`` refuses: unknown top-level keys, bad values in any table present.
+
+    Every top-level key must be a field of :class:`data_schema.protocol.ProtocolConfig`
+    and validate as that field (a ``[render]`` table as ``RenderConfig``, ...);
+    keys the study does not need may be absent (a study-only TOML is fine).
+    The messages are ``protocol run``'s.  Tested in ``tests/test_study_preflight.py``.
+    """
+    fields = ProtocolConfig.model_fields
+    for key, value in raw.items():
+        if key not in fields:
+            raise ToonfaceError(
+                f"protocol config: {key}: unknown key (check its spelling against protocol init's "
+                "documented copy)",
+                path=source,
+            )
+        if key in ("study", "simulation"):
+            continue  # validated with the study's own messages
+        try:
+            TypeAdapter(Annotated[fields[key].annotation, fields[key]]).validate_python(value)
+        except ValidationError as exc:
+            err = exc.errors()[0]
+            where = ".".join([key, *(str(p) for p in err["loc"])])
+            msg = err["msg"]
+            if err["type"] == "extra_forbidden":
+                msg = "unknown key (check its spelling against protocol init's documented copy)"
+            raise ToonfaceError(f"protocol config: {where}: {msg}", path=source) from None
+
+
 def load_study_config(path: str | Path) -> StudyProtocol:
-    """Read the ``[study]`` and ``[simulation]`` tables of a protocol TOML.
+    """Read the ``[study]`` and ``[simulation]`` tables of a protocol TOML, checking the whole file.
 
     Parameters
     ----------
     path
         The protocol TOML.  Missing tables take the paper's defaults; unknown
-        keys or impossible values in these two tables raise ToonfaceError.
+        keys anywhere (:func:`check_protocol_tables`) or impossible values
+        raise ToonfaceError.
 
     Returns
     -------
@@ -77,7 +111,9 @@ def load_study_config(path: str | Path) -> StudyProtocol:
         ``.study`` (StudyConfig) and ``.simulation`` (SimulationConfig).
     """
     path = Path(path)
-    return study_protocol_from_dict(_read_toml(path), path)
+    raw = _read_toml(path)
+    check_protocol_tables(raw, path)
+    return study_protocol_from_dict(raw, path)
 
 
 def load_rating_model(path: str | Path) -> RatingModel:

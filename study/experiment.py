@@ -1,200 +1,176 @@
 """The rating experiment in PsychoPy: one window, one session, every answer saved at once.
 
-A session is: instructions (or a welcome-back screen when resumed), an
-optional practice trial (not recorded), then every trial of the schedule --
-fixation cross, the clip (muted or with sound as its block says), the
-block's questions one at a time on a 7-point scale answered with the number
-keys 1-7 -- with a break screen between blocks and a thank-you screen at the
-end.  ESC asks for confirmation (Y quits, N continues); everything answered
-so far is already on disk.
+:func:`run_session` opens the window, puts a "loading" screen up at once
+(the player and the screens take a moment to build), and runs the trial loop
+of :mod:`study.trialloop` with a :class:`WindowPresenter`: the fixation
+cross, the clip (:class:`study.player.FramePlayer`), the 7-point scale
+answered with the number keys 1-7 (row or keypad), message screens waiting
+for SPACE, ESC asking for confirmation.  Everything answered so far is
+already on disk.
 
-Real participants and simulated ones go through the same code: a
-:class:`Responder` is told which screen is up and may press a key (the
-simulated participant injects it into PsychoPy's key buffer, exactly where a
-real key press lands); the session then reads keys from that buffer.  With
+Real participants and simulated ones go through the same code: the
+:class:`~study.responders.Responder` is told which screen is up and may
+name a key, which is injected into PsychoPy's key buffer, exactly where a
+real key press lands; the session then reads keys from that buffer.  With
 ``realtime=False`` the session flips without vsync or waits and shows every
 ``frame_step``-th clip frame.
 
-This module and :mod:`study.player`, :mod:`study.screens`, :mod:`study.responders` are the only
-ones that import psychopy.
+A waiting screen is drawn once, then the keyboard is polled every
+:data:`POLL_SECONDS` with a sleep in between (the screen redrawn every
+:data:`REDRAW_SECONDS`), so a participant reading the instructions costs a
+few per cent of a core, not all of it (``tests/test_study_lab.py``
+measures it with real X key events).  The mouse cursor is hidden.
+
+This module and :mod:`study.player`, :mod:`study.screens` are the only ones
+that import psychopy.
 """
 
 from __future__ import annotations
 
-import random
-import sys
+import os
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
 
 from psychopy import core, event, logging, visual
 
 from common.errors import ToonfaceError
 from data_schema.study import StudyConfig
 from study.design import Schedule, Trial
-from study.player import FramePlayer, PlaybackLog
-from study.responders import ParticipantInfo, Responder, SimulatedParticipant
-from study.screens import (
-    BREAK,
-    CONFIRM_QUIT,
-    INSTRUCTIONS,
-    PRACTICE,
-    RESUME,
-    THANKS,
-    FixationScreen,
-    MessageScreen,
-    RatingScreen,
-)
+from study.player import FramePlayer
+from study.responders import ParticipantInfo, Responder
+from study.screens import CONFIRM_QUIT, LOADING, FixationScreen, MessageScreen, RatingScreen
 from study.store import ResponseStore, software_versions
+from study.trialloop import PlaybackLog, ProgressCallback, Quit, SessionResult, run_trials
 
-__all__ = [
-    "ParticipantInfo",
-    "Responder",
-    "Session",
-    "SessionResult",
-    "SimulatedParticipant",
-    "check_resume",
-    "open_window",
-    "run_session",
-]
+__all__ = ["POLL_SECONDS", "REDRAW_SECONDS", "WindowPresenter", "open_window", "run_session"]
 
 # the number row and the keypad (pyglet names keypad keys num_1 .. num_7)
 RATING_KEYS = [str(i) for i in range(1, 8)] + [f"num_{i}" for i in range(1, 8)]
-ProgressCallback = Callable[[int, int], None]
-
-
-@dataclass
-class SessionResult:
-    answered: int  # answers given in this run
-    on_disk: int  # answers in the file now
-    planned: int
-    completed: bool
-    quit: bool
-
-
-class _Quit(Exception):
-    """The participant confirmed ESC."""
+POLL_SECONDS = 0.005  # key times are exact to this (a Likert answer's rt needs no better)
+REDRAW_SECONDS = 0.5  # a waiting screen is drawn again this often (a window uncovered, a compositor)
 
 
 def open_window(
     config: StudyConfig, fullscreen: bool, size: tuple[int, int] | None, realtime: bool
 ) -> visual.Window:
-    """The session's one window (pyglet; fullscreen for participants, windowed for tests)."""
+    """The session's one window (pyglet), mouse cursor hidden; fullscreen or a window of ``size``.
+
+    A window PsychoPy cannot open (an OpenGL older than 2.0, a display gone
+    since the check) is one ToonfaceError line (``tests/test_study_preflight.py``).
+    """
     logging.console.setLevel(logging.ERROR)
     opts = config.player
-    return visual.Window(
-        size=list(size or opts.window_size),
-        fullscr=fullscreen,
-        screen=opts.screen,
-        color=opts.background,
-        units="height",
-        winType="pyglet",
-        waitBlanking=realtime,
-        allowGUI=not fullscreen,
-        checkTiming=False,
-    )
-
-
-def check_resume(store: ResponseStore, schedule: Schedule, info: ParticipantInfo) -> int:
-    """Check the rows already on disk are this schedule's first answers; return how many."""
-    df = store.existing
-    planned = schedule.answers
-    if len(df) > len(planned):
-        raise ToonfaceError(
-            f"cannot resume: {len(df)} answers on disk, the schedule has {len(planned)}", path=store.path
+    try:
+        win = visual.Window(
+            size=list(size or opts.window_size),
+            fullscr=fullscreen,
+            screen=opts.screen,
+            color=opts.background,
+            units="height",
+            winType="pyglet",
+            waitBlanking=realtime,
+            allowGUI=not fullscreen,
+            checkTiming=False,
         )
-    by_trial = {t.trial: t for t in schedule.trials}
-    for i, row in enumerate(df.itertuples(index=False)):
-        trial, question = planned[i]
-        t = by_trial[trial]
-        if (int(row.trial), row.question, row.clip_id) != (trial, question, t.clip_id):
-            raise ToonfaceError(
-                f"cannot resume: row {i + 2} is trial {row.trial} {row.question} of {row.clip_id}, "
-                f"the schedule "
-                f"asks trial {trial} {question} of {t.clip_id} (different protocol, seed or group?)",
-                path=store.path,
-            )
-        if str(row.participant) != info.participant or int(row.group) != info.group:
-            raise ToonfaceError(
-                f"cannot resume: row {i + 2} is participant {row.participant} group {row.group}, "
-                f"not {info.participant} group {info.group}",
-                path=store.path,
-            )
-    return len(df)
+    except Exception as exc:
+        why = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        display = os.environ.get("DISPLAY", "")
+        raise ToonfaceError(f"PsychoPy cannot open its window on display {display!r}: {why}") from None
+    win.mouseVisible = False
+    return win
 
 
-class Session:
-    """One participant's session in one window."""
+class WindowPresenter:
+    """The :class:`study.trialloop.Presenter` of a PsychoPy window."""
 
     def __init__(
         self,
         config: StudyConfig,
-        schedule: Schedule,
-        info: ParticipantInfo,
-        store: ResponseStore,
-        responder: Responder,
         win: visual.Window,
+        responder: Responder,
         realtime: bool = True,
         frame_step: int = 1,
-        progress: ProgressCallback | None = None,
+        require_audio: bool = False,
+        sound: bool = True,
     ) -> None:
-        self.config, self.schedule, self.info, self.store = config, schedule, info, store
-        self.responder, self.win, self.realtime, self.progress = responder, win, realtime, progress
+        self.config, self.win, self.responder, self.realtime = config, win, responder, realtime
         self.player = FramePlayer(
             win,
             config.player.clip_height,
             realtime=realtime,
             frame_step=frame_step,
             volume=config.player.volume,
+            require_audio=require_audio,
         )
+        if not sound:
+            self.player.audio_available = False  # no device was found: never load psychopy.sound
         self.fixation = FixationScreen(win)
         self.ratings = {q.id: RatingScreen(win, q) for q in config.questions}
         self.confirm = MessageScreen(win, CONFIRM_QUIT, footer="")
+        self._messages: dict[str, MessageScreen] = {}
         self.software = software_versions()
         self.unix_offset = time.time() - core.getTime()
-        self.on_disk = 0
 
-    # -- waiting for keys -------------------------------------------------------------------------------
+    # -- keys ---------------------------------------------------------------------------------------
+    def _shown(self, screen: str, trial: Trial | None = None, question: str | None = None) -> None:
+        key = self.responder.key_for(screen, trial, question)
+        if key:
+            event._onPygletKey(key, 0, emulated=True)
+
+    def _poll(self, draw, keys: list[str]) -> tuple[str, float]:
+        """The first of ``keys`` pressed and its time (core clock); sleeps between polls."""
+        next_redraw = core.getTime() + REDRAW_SECONDS
+        while True:
+            pressed = event.getKeys(keyList=keys, timeStamped=True)
+            if pressed:
+                return pressed[0][0], pressed[0][1]
+            now = core.getTime()
+            if now >= next_redraw:
+                draw()
+                self.win.flip()
+                next_redraw = now + REDRAW_SECONDS
+            else:
+                time.sleep(POLL_SECONDS)
+
     def _wait(
         self, draw, keys: list[str], screen: str, trial: Trial | None = None, question: str | None = None
-    ):
-        """Show a screen until one of ``keys``; return (key, onset, key time), core clock. ESC: quit?"""
+    ) -> tuple[str, float, float]:
+        """Show a screen until one of ``keys``; (key, onset, key time), core clock.  ESC: quit?"""
         event.clearEvents("keyboard")
         draw()
         self.win.flip()
         onset = core.getTime()
-        self.responder.screen_shown(screen, trial, question)
+        self._shown(screen, trial, question)
         while True:
-            pressed = event.getKeys(keyList=[*keys, "escape"], timeStamped=True)
-            for key, t in pressed:
-                if key == "escape":
-                    self._confirm_quit()
-                    event.clearEvents("keyboard")
-                    self.responder.screen_shown(screen, trial, question)
-                    break
+            key, t = self._poll(draw, [*keys, "escape"])
+            if key != "escape":
                 return key, onset, t
+            self.confirm_quit()
+            event.clearEvents("keyboard")
             draw()
             self.win.flip()
+            self._shown(screen, trial, question)
 
-    def _confirm_quit(self) -> None:
+    def confirm_quit(self) -> None:
         event.clearEvents("keyboard")
         self.confirm.draw()
         self.win.flip()
-        self.responder.screen_shown("confirm")
-        while True:
-            keys = event.getKeys(keyList=["y", "n"])
-            if "y" in keys:
-                raise _Quit
-            if "n" in keys:
-                return
-            self.confirm.draw()
-            self.win.flip()
+        self._shown("confirm")
+        key, _ = self._poll(self.confirm.draw, ["y", "n"])
+        if key == "y":
+            raise Quit
 
+    # -- screens ------------------------------------------------------------------------------------
     def message(self, text: str) -> None:
-        screen = MessageScreen(self.win, text)
-        self._wait(screen.draw, ["space"], "message")
+        if text not in self._messages:
+            self._messages[text] = MessageScreen(self.win, text)
+        self._wait(self._messages[text].draw, ["space"], "message")
 
-    # -- one trial --------------------------------------------------------------------------------------
+    def prepare(self, trial: Trial) -> None:
+        self.player.prepare(trial.clip_path, trial.clip, trial.audio)
+
+    def prefetch(self, trial: Trial) -> None:
+        self.player.prefetch(trial.clip_path, trial.clip)
+
     def _fixate(self) -> None:
         """The fixation cross for ``fixation_duration`` seconds (one flip when simulated).
 
@@ -214,130 +190,20 @@ class Session:
     def _escape_pressed(self) -> bool:
         return bool(event.getKeys(keyList=["escape"]))
 
-    def _show_clip(self, trial: Trial) -> PlaybackLog:
-        while True:
-            self._fixate()
-            self.responder.screen_shown("clip", trial)
-            log = self.player.play(
-                trial.clip_path, trial.clip, trial.audio, check_escape=self._escape_pressed
-            )
-            self.win.flip()
-            if not log.aborted:
-                return log
-            self._confirm_quit()  # raises _Quit on Y; on N the clip starts over
+    def clip(self, trial: Trial) -> PlaybackLog:
+        self._fixate()
+        self._shown("clip", trial)
+        log = self.player.play(trial.clip_path, trial.clip, trial.audio, check_escape=self._escape_pressed)
+        self.win.flip()
+        log.flips = [(f, t + self.unix_offset, d) for f, t, d in log.flips]
+        return log
 
-    def run_trial(
-        self, trial: Trial, asked: set[str], record: bool = True, upcoming: Trial | None = None
-    ) -> None:
-        self.player.prepare(trial.clip_path, trial.clip, trial.audio)
-        log = self._show_clip(trial)
-        if upcoming is not None:
-            self.player.prefetch(upcoming.clip_path, upcoming.clip)
-        if record:
-            flips = [(f, t + self.unix_offset, d) for f, t, d in log.flips]
-            self.store.append_frames(trial.trial, trial.clip_id, flips)
-        for q in trial.questions:
-            if q in asked:
-                continue
-            screen = self.ratings[q]
-            key, onset, t = self._wait(screen.draw, RATING_KEYS, "rating", trial if record else None, q)
-            if not record:
-                continue
-            self.store.append_answer(self._row(trial, q, int(key[-1]), onset, t, log.dropped))
-            self.on_disk += 1
-            if self.progress is not None:
-                self.progress(self.on_disk, self.schedule.n_answers)
+    def rating(self, trial: Trial | None, question: str) -> tuple[int, float, float]:
+        key, onset, t = self._wait(self.ratings[question].draw, RATING_KEYS, "rating", trial, question)
+        return int(key[-1]), onset + self.unix_offset, t + self.unix_offset
 
-    def _row(self, trial: Trial, question: str, rating: int, onset: float, t: float, dropped: int) -> dict:
-        i = self.info
-        return {
-            "participant": i.participant,
-            "sex": i.sex,
-            "age": i.age,
-            "group": i.group,
-            "experiment": i.experiment,
-            "exp1_participant": i.exp1_participant,
-            "block": trial.block,
-            "trial": trial.trial,
-            "repetition": trial.repetition,
-            "clip_id": trial.clip_id,
-            "condition": trial.condition,
-            "emotion": trial.emotion,
-            "example": trial.example,
-            "question": question,
-            "rating": rating,
-            "rt": round(max(0.0, t - onset), 6),
-            "onset": round(onset + self.unix_offset, 6),
-            "response_time": round(t + self.unix_offset, 6),
-            "dropped_frames": dropped,
-            "software": self.software,
-        }
-
-    # -- the whole session ------------------------------------------------------------------------------
-    def _check_audio(self) -> None:
-        """Blocks with sound need an audio device: a real participant's session stops here without one."""
-        with_sound = [t for t in self.schedule.trials if t.audio]
-        if not self.realtime or not with_sound:
-            return
-        if self.player.sound(with_sound[0].clip_path) is not None:
-            return
-        if self.player.audio_available is None:
-            raise ToonfaceError(
-                f"clip {with_sound[0].clip_id!r} has no audio track, but block "
-                f"{with_sound[0].block} is played with sound",
-                path=with_sound[0].clip_path,
-            )
-        msg = f"no audio device: block {with_sound[0].block} is played with sound"
-        if isinstance(self.responder, SimulatedParticipant):
-            print(f"toonface: warning: {msg}; the simulated session goes on silently", file=sys.stderr)
-            return
-        raise ToonfaceError(msg)
-
-    def run(self) -> SessionResult:
-        done = check_resume(self.store, self.schedule, self.info)
-        self.on_disk = done
-        planned = self.schedule.answers
-        answered_before = set(planned[:done])
-        quit_ = False
-        self._check_audio()
-        try:
-            if done == 0:
-                self.message(INSTRUCTIONS)
-                if self.config.practice_trial:
-                    self.message(PRACTICE)
-                    first = [t for t in self.schedule.trials if t.block == 1]
-                    rng = random.Random(f"toonface:practice:{self.schedule.seed}:{self.info.participant}")
-                    self.run_trial(rng.choice(first), set(), record=False)
-            elif done < len(planned):
-                self.message(RESUME)
-            previous_block = None
-            trials = self.schedule.trials
-            for i, trial in enumerate(trials):
-                asked = {q for q in trial.questions if (trial.trial, q) in answered_before}
-                if len(asked) == len(trial.questions):
-                    previous_block = trial.block
-                    continue
-                if (
-                    previous_block is not None
-                    and trial.block != previous_block
-                    and self.config.break_between_blocks
-                ):
-                    sound = " (with sound)" if trial.audio else " (without sound)"
-                    self.message(BREAK.format(block=trial.block, blocks=self.config.n_blocks, sound=sound))
-                previous_block = trial.block
-                self.run_trial(trial, asked, upcoming=trials[i + 1] if i + 1 < len(trials) else None)
-            self.message(THANKS)
-        except _Quit:
-            quit_ = True
-        finally:
-            self.player.close()
-        return SessionResult(
-            answered=self.on_disk - done,
-            on_disk=self.on_disk,
-            planned=len(planned),
-            completed=self.on_disk == len(planned),
-            quit=quit_,
-        )
+    def close(self) -> None:
+        self.player.close()
 
 
 def run_session(
@@ -347,33 +213,50 @@ def run_session(
     store: ResponseStore,
     responder: Responder | None = None,
     *,
-    fullscreen: bool | None = None,
+    fullscreen: bool = True,
     window_size: tuple[int, int] | None = None,
     realtime: bool = True,
     frame_step: int = 1,
     progress: ProgressCallback | None = None,
+    require_audio: bool = False,
+    sound: bool = True,
 ) -> SessionResult:
-    """Open the window, run the session, close the window and the store.
+    """Open the window, show "loading", run the session, close the window and the store.
 
     Parameters
     ----------
     config, schedule, info, store
-        The ``[study]`` table, this participant's schedule, who they are, and the open response store.
+        The ``[study]`` table, this participant's schedule, who they are, and the open response store
+        (its answers already checked against the schedule).
     responder
-        :class:`Responder` (a real participant, the default) or :class:`SimulatedParticipant`.
+        :class:`Responder` (a real participant, the default) or a simulated one.
     fullscreen, window_size
-        Default: ``config.fullscreen`` and ``config.player.window_size``.
+        Fullscreen, or a window of ``window_size`` (default ``config.player.window_size``).
     realtime, frame_step
         False / n for simulated sessions (no vsync or waits, every n-th clip frame).
     progress
         Called with (answers on disk, planned answers) after every saved answer.
+    require_audio
+        A clip's sound that cannot be loaded stops the session (a real participant's).
+    sound
+        False: blocks with sound play muted (a simulated participant on a machine without a device).
+
+    The store is closed whatever happens (:meth:`ResponseStore.close` removes
+    the session's files if no answer is on disk).
     """
-    win = open_window(config, config.fullscreen if fullscreen is None else fullscreen, window_size, realtime)
+    responder = responder or Responder()
     try:
-        session = Session(
-            config, schedule, info, store, responder or Responder(), win, realtime, frame_step, progress
-        )
-        return session.run()
+        win = open_window(config, fullscreen, window_size, realtime)
+        try:
+            MessageScreen(win, LOADING, footer="").draw()
+            win.flip()
+            responder.key_for("loading")
+            presenter = WindowPresenter(config, win, responder, realtime, frame_step, require_audio, sound)
+            try:
+                return run_trials(config, schedule, info, store, presenter, progress)
+            finally:
+                presenter.close()
+        finally:
+            win.close()
     finally:
         store.close()
-        win.close()

@@ -21,7 +21,6 @@ from __future__ import annotations
 import collections
 import tempfile
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -30,19 +29,11 @@ from psychopy import core, visual
 from common.errors import ToonfaceError
 from data_schema.clips import ClipEntry
 from study.clipdecode import decode_frames, extract_wav
+from study.trialloop import PlaybackLog
 
 DECODE_CACHE_BYTES = 512 * 2**20
 
-
-@dataclass
-class PlaybackLog:
-    """What one playback put on the screen."""
-
-    flips: list[tuple[int, float, int]] = field(
-        default_factory=list
-    )  # (clip frame, flip time, dropped before it)
-    dropped: int = 0
-    aborted: bool = False  # escape pressed during the clip
+__all__ = ["FramePlayer", "PlaybackLog", "texture_range_is_signed", "to_texture"]
 
 
 def to_texture(frame: np.ndarray, signed: bool) -> np.ndarray:
@@ -97,6 +88,9 @@ class FramePlayer:
         Show every n-th frame when not real time.
     volume
         Audio volume.
+    require_audio
+        A clip whose sound cannot be loaded is an error (a real participant's
+        session stops, every answer so far is saved) instead of playing muted.
     """
 
     def __init__(
@@ -106,12 +100,14 @@ class FramePlayer:
         realtime: bool = True,
         frame_step: int = 1,
         volume: float = 1.0,
+        require_audio: bool = False,
     ) -> None:
         self.win = win
         self.clip_height = clip_height
         self.realtime = realtime
         self.frame_step = 1 if realtime else frame_step
         self.volume = volume
+        self.require_audio = require_audio
         self._cache: collections.OrderedDict[Path, np.ndarray] = collections.OrderedDict()
         self._pending: dict[Path, Future] = {}
         self._decoder = ThreadPoolExecutor(max_workers=1, thread_name_prefix="toonface-decode")
@@ -166,13 +162,17 @@ class FramePlayer:
             return self._sounds[path]
         snd = None
         wav = extract_wav(path, Path(self._tmp.name))
+        if wav is None and self.require_audio:
+            raise ToonfaceError("clip has no audio track, but its block is played with sound", path=path)
         if wav is not None and self.audio_available is not False:
             try:
                 from psychopy import sound
 
                 snd = sound.Sound(str(wav), volume=self.volume)
                 self.audio_available = True
-            except Exception:
+            except Exception as exc:
+                if self.require_audio:
+                    raise ToonfaceError(f"cannot play the clip's sound ({exc})", path=path) from None
                 self.audio_available = False
                 snd = None
         self._sounds[path] = snd

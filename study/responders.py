@@ -1,16 +1,18 @@
-"""Who presses the keys: a real participant, or a simulated one with ratings from the model.
+"""Who presses the keys: a real participant, or a simulated one with ratings from the model (plain Python).
 
-A :class:`Responder` is told which screen is up; the simulated participant
-injects its key into PsychoPy's key buffer (``event._onPygletKey(...,
+A :class:`Responder` is told which screen is up and answers with the key it
+presses, or None (a real participant presses their own keys).  The window
+session injects that key into PsychoPy's key buffer (``event._onPygletKey(...,
 emulated=True)``, what PsychoPy's own tests use), exactly where a real key
-press lands, and the session reads it from there like any other.
+press lands, and reads it from there like any other; the headless session
+(:mod:`study.headless`) takes the key directly.  So a simulated participant
+gives the same answers with and without a window.
 """
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
-
-from psychopy import event
 
 from data_schema.simulation import RatingModel
 from study.design import Trial
@@ -31,10 +33,28 @@ class ParticipantInfo:
 
 
 class Responder:
-    """A real participant: the keyboard is theirs, nothing to do."""
+    """A real participant: the keyboard is theirs, nothing to press."""
 
-    def screen_shown(self, screen: str, trial: Trial | None = None, question: str | None = None) -> None:
-        """Called once a screen waiting for a key is on the display."""
+    def key_for(self, screen: str, trial: Trial | None = None, question: str | None = None) -> str | None:
+        """Called once a screen waiting for a key is on the display; the key to press, or None."""
+        return None
+
+
+class ScreenAnnouncer(Responder):
+    """A real participant, with every waiting screen announced on stdout (``screen <name> [trial] [q]``).
+
+    For tests that drive a real session with real X key events (xdotool):
+    they read which screen is up before they press its key.
+    """
+
+    def key_for(self, screen: str, trial: Trial | None = None, question: str | None = None) -> str | None:
+        parts = ["screen", screen]
+        if trial is not None:
+            parts.append(str(trial.trial))
+        if question:
+            parts.append(question)
+        print(" ".join(parts), file=sys.stdout, flush=True)
+        return None
 
 
 class SimulatedParticipant(Responder):
@@ -58,18 +78,13 @@ class SimulatedParticipant(Responder):
         self.ratings_seen = 0
         self.clips_seen = 0
 
-    def _press(self, key: str) -> None:
-        event._onPygletKey(key, 0, emulated=True)
-
-    def screen_shown(self, screen: str, trial: Trial | None = None, question: str | None = None) -> None:
+    def key_for(self, screen: str, trial: Trial | None = None, question: str | None = None) -> str | None:
         if screen == "rating":
             self.ratings_seen += 1
             if self.quit_at is not None and self.ratings_seen == self.quit_at:
-                self._press("escape")
-                return
+                return "escape"
             if trial is None:  # practice: not recorded
-                self._press("4")
-                return
+                return "4"
             rating = simulated_rating(
                 self.model,
                 self.seed,
@@ -81,12 +96,14 @@ class SimulatedParticipant(Responder):
                 question or "",
             )
             # even trials on the keypad: both key sets a participant may use go through the session
-            self._press(f"num_{rating}" if trial.trial % 2 == 0 else str(rating))
-        elif screen == "clip":
+            return f"num_{rating}" if trial.trial % 2 == 0 else str(rating)
+        if screen == "clip":
             self.clips_seen += 1
             if self.quit_at_clip is not None and self.clips_seen == self.quit_at_clip:
-                self._press("escape")
-        elif screen == "confirm":
-            self._press("y")
-        else:
-            self._press("space")
+                return "escape"
+            return None
+        if screen == "confirm":
+            return "y"
+        if screen == "loading":
+            return None
+        return "space"

@@ -2,7 +2,7 @@
 
 All stimuli are made once per session (text layout is the slow part of a
 PsychoPy frame) and drawn in "height" units, so the layout is the same in a
-128-pixel test window and on a lab monitor.
+128-pixel test window and on a lab monitor.  What they say is :mod:`study.texts`.
 """
 
 from __future__ import annotations
@@ -10,6 +10,20 @@ from __future__ import annotations
 from psychopy import visual
 
 from data_schema.study import Question
+from study.texts import BREAK, CONFIRM_QUIT, INSTRUCTIONS, LOADING, PRACTICE, RESUME, THANKS
+
+__all__ = [
+    "BREAK",
+    "CONFIRM_QUIT",
+    "INSTRUCTIONS",
+    "LOADING",
+    "PRACTICE",
+    "RESUME",
+    "THANKS",
+    "FixationScreen",
+    "MessageScreen",
+    "RatingScreen",
+]
 
 SCALE_POINTS = 7
 TEXT_COLOUR = (0.9, 0.9, 0.9)
@@ -96,18 +110,3 @@ class RatingScreen:
         self.low.draw()
         self.high.draw()
         self.prompt.draw()
-
-
-INSTRUCTIONS = (
-    "In this experiment you will watch short animations of a cartoon character's face.\n\n"
-    "After each animation, answer the questions with the number keys 1 to 7.\n"
-    "'Cartoony' means a highly stylized cartoon animation, as in animated movies, "
-    "with highly exaggerated facial expressions.\n\n"
-    "The lips follow the actor's recording in every clip: please do not judge "
-    "how well the lips match the audio."
-)
-PRACTICE = "First, one practice animation (its answers are not recorded)."
-RESUME = "Welcome back: the experiment continues where it stopped."
-BREAK = "Take a short break.\n\nNext: block {block} of {blocks}{sound}."
-THANKS = "Thank you for taking part!\n\nThe experiment is over."
-CONFIRM_QUIT = "Quit the experiment?\n\nEverything answered so far is saved.\n\nY = quit,  N = continue"

@@ -1,12 +1,20 @@
-"""Simulated participants: many sessions of the real experiment, in parallel processes.
+"""Simulated participants: many sessions of the real experiment, a few through the real window.
 
-Each simulated session is ``python -m study run --simulate ...``: the same
-window, player and response store as a real participant's, with the keys
-pressed by :class:`study.experiment.SimulatedParticipant` (ratings from the
-rating model, :mod:`study.ratings`).  Without a display, one Xvfb server is
-started for all the children (``Xvfb -displayfd``: it picks a free display
-itself, so parallel sessions cannot race for one as ``xvfb-run -a`` can) and
-stopped at the end.
+``window_participants`` of each experiment's simulated participants
+(``[simulation] window_participants``; default one per group, so every run
+proves the experiment end to end) run as ``python -m study run --simulate``
+children: the same window, player and response store as a real
+participant's, with the keys pressed by
+:class:`study.responders.SimulatedParticipant`.  The others run the same
+trial loop with the same schedule, store and fsync, headless
+(:mod:`study.headless`), in this process, in milliseconds each; their answers
+are the ones the window would have recorded (the rating model decides, not
+the window).  The protocol and the clips are checked once, here, before any
+session starts (each child skips decoding the clips again).  Without a
+display, one Xvfb server is started for the window children (``Xvfb
+-displayfd``: it picks a free display itself, so parallel sessions cannot
+race for one as ``xvfb-run -a`` can) and stopped at the end; with no window
+participants none is needed.
 
 Experiment 1: participants ``<prefix>01 ..``, ``female`` of them female
 (chosen by the seed), ages uniform in ``age_range``, groups alternating 1, 2
@@ -28,12 +36,16 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
+from common.atomic import check_output_folder, output_folder
 from common.errors import ToonfaceError
 from data_schema.responses import read_responses
 from data_schema.simulation import RatingModel
 from data_schema.study import StudyProtocol
-from study.config import load_rating_model, load_study_config
+from study.config import load_rating_model
 from study.design import Experiment, Schedule, check_participant_id, expected_answers, participant_rng
+from study.headless import run_headless_session
+from study.responders import SimulatedParticipant
+from study.session_setup import StudyInputs, default_session, load_inputs, open_store, plan_session
 from study.store import response_path
 
 XVFB_SCREEN = "1024x768x24"
@@ -158,6 +170,23 @@ def experiment2_people(
     return [pool[p] for p in chosen]
 
 
+def window_people(people: list[SimulatedPerson], n: int | None) -> set[str]:
+    """Who goes through the real window: ``n`` people taken group by group (None: one per group).
+
+    The first person of each group, then the second of each, ...; so any
+    ``n`` at least the number of groups covers every group.
+    """
+    groups: dict[int, list[SimulatedPerson]] = {}
+    for p in people:
+        groups.setdefault(p.group, []).append(p)
+    if n is None:
+        n = len(groups)
+    order = [
+        g[i] for i in range(max(map(len, groups.values()), default=0)) for g in groups.values() if i < len(g)
+    ]
+    return {p.participant for p in order[:n]}
+
+
 def _child_command(
     protocol: Path,
     clips: Path,
@@ -168,17 +197,8 @@ def _child_command(
     resume: bool,
     window_size: tuple[int, int],
 ) -> list[str]:
-    cmd = [
-        sys.executable,
-        "-m",
-        "study",
-        "run",
-        "--simulate",
-        "--protocol",
-        str(protocol),
-        "--clips",
-        str(clips),
-    ]
+    cmd = [sys.executable, "-m", "study", "run", "--simulate", "--skip-clip-decode"]
+    cmd += ["--protocol", str(protocol), "--clips", str(clips)]
     cmd += ["--participant", person.participant, "--sex", person.sex, "--age", str(person.age)]
     cmd += ["--group", str(person.group), "--experiment", experiment, "--out", str(out)]
     cmd += ["--window-size", f"{window_size[0]}x{window_size[1]}"]
@@ -189,6 +209,29 @@ def _child_command(
     if resume:
         cmd += ["--resume"]
     return cmd
+
+
+def _headless(
+    inputs: StudyInputs, out: Path, person: SimulatedPerson, model: RatingModel, resume: bool
+) -> None:
+    """One simulated session without a window, in this process (``study run --simulate --headless``)."""
+    prepared = plan_session(
+        inputs,
+        out,
+        person.participant,
+        person.sex,
+        person.age,
+        group=person.group,
+        exp1_participant=person.participant,
+        session=default_session(inputs.experiment),
+        resume=resume,
+    )
+    if prepared.complete:
+        return
+    check_model_covers(model, prepared.schedule)
+    store = open_store(prepared, out, resume)
+    responder = SimulatedParticipant(model, prepared.schedule.seed, prepared.info)
+    run_headless_session(inputs.config, prepared.schedule, prepared.info, store, responder)
 
 
 def simulate_participants(
@@ -205,19 +248,21 @@ def simulate_participants(
     from_participants: list[str] | None = None,
     prefix: str = "S",
     window_size: tuple[int, int] = (320, 240),
+    window_participants: int | None = None,
 ) -> list[Path]:
     """Run simulated sessions of the real experiment; return their response CSVs.
 
     Parameters
     ----------
     protocol, clips, out
-        Protocol TOML, clip manifest, psych-DS dataset folder (created).
+        Protocol TOML, clip manifest, psych-DS dataset folder (created; removed
+        again if nothing was written into it).
     participants, female
         How many, and how many female (default: the ``[simulation]`` table).
     model
         Rating model TOML (default: the protocol's ``[simulation.model]``).
     jobs
-        Sessions run in parallel processes.
+        Window sessions run in parallel processes (the headless ones run beside them).
     experiment
         ``"unrefined"`` (experiment 1) or ``"refined"`` (drawn from experiment 1 in ``out``).
     resume
@@ -225,14 +270,19 @@ def simulate_participants(
         existing session is an error (nothing is overwritten).
     from_participants
         Refined: the experiment-1 ids to run, instead of drawing them.
+    window_participants
+        How many go through the real window (default: ``[simulation] window_participants``,
+        whose default is one per group).
     """
     protocol, clips, out = Path(protocol), Path(clips), Path(out)
-    spec = load_study_config(protocol)
-    if model is not None:
-        load_rating_model(model)  # bad model: one error here, not one per child
     if jobs < 1:
         raise ToonfaceError(f"-j must be at least 1, not {jobs}")
-    out.mkdir(parents=True, exist_ok=True)
+    if window_participants is not None and window_participants < 0:
+        raise ToonfaceError(f"--window-participants must be at least 0, not {window_participants}")
+    inputs = load_inputs(protocol, clips, experiment)  # clips decoded once, for every session
+    spec = inputs.protocol
+    rating_model = load_rating_model(model) if model is not None else spec.simulation.model
+    check_output_folder(out)
     if experiment == "unrefined":
         sim = spec.simulation
         people = experiment1_people(
@@ -243,17 +293,29 @@ def simulate_participants(
         )
     else:
         people = experiment2_people(spec, out, participants, female, from_participants)
-    session = 1 if experiment == "unrefined" else 2
+    session = default_session(experiment)
     paths = [response_path(out, spec.study.name, p.participant, session) for p in people]
     if not resume:
-        taken = [p for p in paths if p.exists()]
+        taken = [p for p in paths if p.exists() and _rows(p) > 0]
         if taken:
             raise ToonfaceError("session already exists (use --resume to continue)", path=taken[0])
     want = expected_answers(spec.study, experiment)
+    n_window = spec.simulation.window_participants if window_participants is None else window_participants
+    windowed = window_people(people, n_window)
+    todo = [
+        (p, path)
+        for p, path in zip(people, paths, strict=True)
+        if not (resume and path.exists() and _rows(path) >= want)
+    ]
 
-    def run(person: SimulatedPerson, path: Path) -> str | None:
-        if resume and path.exists() and _rows(path) >= want:
-            return None
+    def done(person: SimulatedPerson, path: Path, how: str) -> None:
+        print(
+            f"toonface study simulate: {person.participant} done ({_rows(path)}/{want} answers, {how})",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    def in_window(person: SimulatedPerson, path: Path, env: dict[str, str]) -> str | None:
         cmd = _child_command(
             protocol, clips, out, person, experiment, model and Path(model), resume, window_size
         )
@@ -262,16 +324,34 @@ def simulate_participants(
             lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
             err = [ln for ln in lines if "error" in ln.lower()] or lines
             return f"participant {person.participant}: {err[-1] if err else f'exit {proc.returncode}'}"
-        print(
-            f"toonface study simulate: {person.participant} done ({_rows(path)}/{want} answers)",
-            file=sys.stderr,
-        )
+        done(person, path, "window")
         return None
 
-    with virtual_display() as env, ThreadPoolExecutor(max_workers=jobs) as pool:
-        failures = [f for f in pool.map(run, people, paths) if f]
-    if failures:
-        raise ToonfaceError(f"{len(failures)} simulated session(s) failed; first: {failures[0]}")
+    def headless_all(items: list[tuple[SimulatedPerson, Path]]) -> list[str]:
+        failures = []
+        for person, path in items:
+            try:
+                _headless(inputs, out, person, rating_model, resume)
+            except ToonfaceError as exc:
+                failures.append(f"participant {person.participant}: {exc}")
+                continue
+            done(person, path, "headless")
+        return failures
+
+    window_items = [(p, path) for p, path in todo if p.participant in windowed]
+    headless_items = [(p, path) for p, path in todo if p.participant not in windowed]
+    with output_folder(out) as folder:
+        try:
+            display = virtual_display() if window_items else contextlib.nullcontext(dict(os.environ))
+            with display as env, ThreadPoolExecutor(1) as side, ThreadPoolExecutor(jobs) as pool:
+                headless = side.submit(headless_all, headless_items)  # beside the window children
+                windows = [pool.submit(in_window, p, path, env) for p, path in window_items]
+                failures = [f for f in (w.result() for w in windows) if f] + headless.result()
+        finally:
+            if any(p.exists() for p in paths):
+                folder.keep()  # sessions that ran stay, to be resumed
+        if failures:
+            raise ToonfaceError(f"{len(failures)} simulated session(s) failed; first: {failures[0]}")
     return paths
 
 

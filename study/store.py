@@ -12,11 +12,21 @@ so a crash (even SIGKILL or power loss after the fsync) loses at most the
 answer being given.  A line cut short by a crash (no newline at the end) is
 removed when the session is resumed.
 
-Without ``resume`` an existing session file is refused, never overwritten.
+The frame log has one row per clip frame put on the screen; ``playback`` is
+the attempt number of that trial's clip (1 the first time it is shown, 2
+when it is shown again after ESC + N or on resuming a trial whose questions
+were not all answered), so a repeated trial's frames are told apart.
+
+A session file with answers is never overwritten: without ``resume`` it is
+refused.  A session file without any answer (a start that failed or was
+killed before the first answer) blocks nothing: the next start takes it
+over, and :meth:`ResponseStore.close` removes the session's files when no
+answer is on disk, so a failed start leaves nothing behind.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import fcntl
 import io
@@ -55,7 +65,7 @@ VARIABLE_DESCRIPTIONS: dict[str, str] = {
     "software": "software versions (toonface, psychopy, python)",
 }
 
-FRAME_COLUMNS: tuple[str, ...] = ("trial", "clip_id", "clip_frame", "flip_time", "dropped")
+FRAME_COLUMNS: tuple[str, ...] = ("trial", "playback", "clip_id", "clip_frame", "flip_time", "dropped")
 
 
 def session_file_stem(study: str, participant: str, session: int) -> str:
@@ -66,6 +76,74 @@ def session_file_stem(study: str, participant: str, session: int) -> str:
 def response_path(dataset: str | Path, study: str, participant: str, session: int) -> Path:
     """Where the response CSV of one session lives."""
     return Path(dataset) / "data" / f"{session_file_stem(study, participant, session)}_data.csv"
+
+
+def frames_path(dataset: str | Path, study: str, participant: str, session: int) -> Path:
+    """Where the frame log of one session lives."""
+    return Path(dataset) / "frames" / f"{session_file_stem(study, participant, session)}_frames.csv"
+
+
+def complete_lines(path: Path) -> bytes:
+    """The file's bytes up to its last newline (a line a crash cut short is left out); b"" if absent."""
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        return b""
+    except OSError as exc:
+        raise ToonfaceError(f"cannot read the session file ({exc.strerror or exc})", path=path) from None
+    return data[: data.rfind(b"\n") + 1]
+
+
+def read_answers(path: Path) -> pd.DataFrame:
+    """The answers of a session file, read-only: complete lines only, validated; empty if none.
+
+    A file holding only the header (or nothing) has no answers.  Raises
+    ToonfaceError for a file that is not this project's response table.
+    """
+    data = complete_lines(path)
+    empty = pd.DataFrame(columns=list(RESPONSE_COLUMNS))
+    if data.count(b"\n") <= 1:
+        header = data.decode("utf-8", "replace").strip()
+        if header and header != ",".join(RESPONSE_COLUMNS):
+            raise ToonfaceError(f"not a response table (header {header[:80]!r})", path=path)
+        return empty
+    try:
+        df = pd.read_csv(
+            io.BytesIO(data), dtype={"participant": str, "exp1_participant": str, "clip_id": str}
+        )
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise ToonfaceError(f"cannot resume: not a readable CSV ({exc})", path=path) from None
+    if tuple(df.columns) != RESPONSE_COLUMNS:
+        raise ToonfaceError(f"cannot resume: columns are {list(df.columns)}", path=path)
+    return validate_responses(df, path)
+
+
+def read_playbacks(path: Path) -> dict[int, int]:
+    """Per trial, the highest ``playback`` in a frame log (read-only; {} if the file is absent or empty).
+
+    Raises ToonfaceError for a frame log with other columns (one written by an
+    older toonface without ``playback``): resuming would mix two layouts.
+    """
+    data = complete_lines(path)
+    if not data:
+        return {}
+    lines = data.decode("utf-8", "replace").splitlines()
+    if tuple(lines[0].split(",")) != FRAME_COLUMNS:
+        raise ToonfaceError(
+            f"frame log has columns {lines[0]!r}, this toonface writes {','.join(FRAME_COLUMNS)}; "
+            "move it away to resume",
+            path=path,
+        )
+    out: dict[int, int] = {}
+    for n, line in enumerate(lines[1:], start=2):
+        try:
+            trial, playback = (int(v) for v in line.split(",", 2)[:2])
+        except ValueError:
+            raise ToonfaceError(
+                f"frame log line {n} is not trial,playback,...: {line[:60]!r}", path=path
+            ) from None
+        out[trial] = max(out.get(trial, 0), playback)
+    return out
 
 
 def write_dataset_description(dataset: Path, study: str) -> Path:
@@ -193,7 +271,11 @@ class ResponseStore:
         The psych-DS keys of the file name.
     resume
         Continue an existing session file (its rows are in :attr:`existing`);
-        without it an existing file is an error.
+        without it a session file with answers is an error.  A session file
+        without answers is taken over either way.
+
+    ``tests/test_study_store.py`` checks these rules; ``tests/test_study_reliability.py``
+    that answers survive SIGKILL.
     """
 
     def __init__(
@@ -203,43 +285,51 @@ class ResponseStore:
         if not self.dataset.parent.is_dir():
             raise ToonfaceError("output folder's parent does not exist", path=self.dataset)
         self.path = response_path(self.dataset, study, participant, session)
-        self.frames_path = (
-            self.dataset / "frames" / f"{session_file_stem(study, participant, session)}_frames.csv"
-        )
-        self.existing: pd.DataFrame = pd.DataFrame(columns=list(RESPONSE_COLUMNS))
+        self.frames_path = frames_path(self.dataset, study, participant, session)
         self.cut_bytes = 0
-        if self.path.exists() and not resume:
+        # read-only first: a refused session changes nothing on disk
+        self.existing: pd.DataFrame = read_answers(self.path)
+        if len(self.existing) and not resume:
             raise ToonfaceError(
-                f"participant {participant!r} already has session {session} here; "
-                "use --resume to continue it or choose a new participant id",
+                f"participant {participant!r} already has session {session} here "
+                f"({len(self.existing)} answers); use --resume to continue it or choose a new participant id",
                 path=self.path,
             )
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.frames_path.parent.mkdir(parents=True, exist_ok=True)
-        write_dataset_description(self.dataset, study)
-        existed = self.path.exists()
+        self._playbacks = read_playbacks(self.frames_path)
+        self._created: list[Path] = []  # what close() removes if no answer is on disk
+        for folder in (self.dataset, self.path.parent, self.frames_path.parent):
+            if not folder.is_dir():
+                folder.mkdir(parents=True, exist_ok=True)
+                self._created.append(folder)
+        description = self.dataset / "dataset_description.json"
+        if not description.exists():
+            write_dataset_description(self.dataset, study)
+            self._created.append(description)
         self._answers = AppendOnlyCsv(self.path, RESPONSE_COLUMNS)
         self._frames = AppendOnlyCsv(self.frames_path, FRAME_COLUMNS, fsync_each=False)
-        # lock before reading what is there: a second process on the same session stops here
-        self._answers.open(exclusive=not resume, lock=True)
-        if existed:
-            self.cut_bytes = _drop_partial_line(self.path)
-            self._answers.ensure_header()
-            self.existing = self._read_existing()
+        # lock before changing what is there: a second process on the same session stops here
+        self._answers.open(lock=True)
+        self.cut_bytes = _drop_partial_line(self.path)
+        self._answers.ensure_header()
+        self.existing = self._read_existing()
+        if len(self.existing) and not resume:  # answers appeared between the read and the lock
+            self._answers.close()
+            raise ToonfaceError(
+                "answers appeared in this session while starting (another process?)", path=self.path
+            )
+        if self.frames_path.exists():
+            _drop_partial_line(self.frames_path)
         self._frames.open()
+        self.on_disk = len(self.existing)
 
     def _read_existing(self) -> pd.DataFrame:
-        if self.path.stat().st_size == 0:
+        if len(self._head()) == 0:
             return pd.DataFrame(columns=list(RESPONSE_COLUMNS))
-        try:
-            df = pd.read_csv(self.path, dtype={"participant": str, "exp1_participant": str, "clip_id": str})
-        except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-            raise ToonfaceError(f"cannot resume: not a readable CSV ({exc})", path=self.path) from None
-        if tuple(df.columns) != RESPONSE_COLUMNS:
-            raise ToonfaceError(f"cannot resume: columns are {list(df.columns)}", path=self.path)
-        if len(df):
-            df = validate_responses(df, self.path)
-        return df
+        return read_answers(self.path)
+
+    def _head(self) -> bytes:
+        with self.path.open("rb") as fh:
+            return fh.read(1)
 
     def append_answer(self, row: dict) -> None:
         """Append one answer (a dict with every response column) and fsync it."""
@@ -247,19 +337,47 @@ class ResponseStore:
         if missing:
             raise ValueError(f"answer row lacks {missing}")
         self._answers.append([[_fmt(row[c]) for c in RESPONSE_COLUMNS]])
+        self.on_disk += 1
 
-    def append_frames(self, trial: int, clip_id: str, flips: list[tuple[int, float, int]]) -> None:
-        """Log one clip's flips as (clip_frame, unix flip time, dropped before it) and fsync once."""
-        self._frames.append([[trial, clip_id, f, f"{t:.6f}", d] for f, t, d in flips])
+    def append_frames(self, trial: int, clip_id: str, flips: list[tuple[int, float, int]]) -> int:
+        """Log one playback of a trial's clip as (clip_frame, unix flip time, dropped before it); fsync once.
+
+        Returns the playback id given to these rows (1 + the trial's last one);
+        a playback without flips (a headless session) writes nothing and gets 0.
+        """
+        if not flips:
+            return 0
+        playback = self._playbacks.get(trial, 0) + 1
+        self._playbacks[trial] = playback
+        self._frames.append([[trial, playback, clip_id, f, f"{t:.6f}", d] for f, t, d in flips])
         self._frames.sync()
+        return playback
 
     def close(self) -> None:
+        """Close both files; with no answer on disk remove the session's files and what this store created.
+
+        So a start that fails before the first answer (or a participant who
+        quits at the instructions) leaves nothing that could block a retry.
+        """
+        if self.on_disk:
+            self._answers.close()
+            self._frames.close()
+            return
+        for p in (self.path, self.frames_path):  # while the lock is held: no other start sees them go
+            p.unlink(missing_ok=True)
         self._answers.close()
         self._frames.close()
+        for p in reversed(self._created):
+            if p.is_dir():
+                with contextlib.suppress(OSError):
+                    p.rmdir()  # only if empty: another session's files stay
+            elif p.name == "dataset_description.json" and not any(self.path.parent.glob("*_data.csv")):
+                p.unlink(missing_ok=True)
 
 
 def _fmt(value: object) -> object:
-    if value is None:
+    """A CSV cell: None, NaN and pandas' NA empty (an age not given), floats to the last digit."""
+    if value is None or value is pd.NA or (isinstance(value, float) and value != value):
         return ""
     if isinstance(value, float):
         return repr(value)

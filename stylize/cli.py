@@ -14,7 +14,7 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from common.atomic import atomic_write
+from common.atomic import atomic_write, check_output_folder
 from common.cli import Parser, default_jobs
 from common.errors import ToonfaceError
 from curves.options import add_reader_options, read_with_options
@@ -178,8 +178,10 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
     outs = [Path(args.out)] + [Path(x) for x in (args.report, args.plot) if x]
     for o in outs:
-        if not (o.parent if str(o.parent) else Path(".")).is_dir():
+        folder = o.parent if str(o.parent) else Path(".")
+        if not folder.is_dir():
             raise ToonfaceError("output folder does not exist", path=o.parent)
+        check_output_folder(folder)  # writable, before anything is read or written
     if Path(args.out).suffix.lower() not in WRITE_EXTENSIONS:
         raise ToonfaceError(f"cannot write this format (use {', '.join(WRITE_EXTENSIONS)})", path=args.out)
     if args.plot and Path(args.plot).suffix.lower() != ".png":

@@ -168,3 +168,43 @@ def write_short_protocol(
     )
     path.write_text(text, encoding="utf-8")
     return path
+
+
+# ALSA configurations for tests (ALSA_CONFIG_PATH replaces the system's): a null output device
+# found by name, as on a lab machine without a sound card set up for testing; and no device at all
+ALSA_NULL = """\
+pcm.!default { type null }
+pcm.toonface_null { type null hint { show on description "toonface test output (null)" } }
+ctl.!default { type hw card 0 }
+"""
+ALSA_NONE = """\
+pcm.!default { type hw card 99 }
+ctl.!default { type hw card 99 }
+"""
+
+
+def alsa_env(folder: str | Path, devices: bool, base: dict | None = None) -> dict[str, str]:
+    """An environment whose ALSA sees only ``toonface_null`` (``devices``) or no output device."""
+    import os
+
+    path = Path(folder) / ("asound-null.conf" if devices else "asound-none.conf")
+    path.write_text(ALSA_NULL if devices else ALSA_NONE, encoding="utf-8")
+    env = dict(os.environ if base is None else base)
+    env["ALSA_CONFIG_PATH"] = str(path)
+    return env
+
+
+def unprivileged(cmd: list[str]) -> list[str]:
+    """``cmd`` without root's power to write anywhere (the tests run as root here, a lab user is not).
+
+    ``setpriv`` drops CAP_DAC_OVERRIDE from the bounding set, so a 0555 folder
+    refuses writes with EACCES as it does for any other user.
+    """
+    import os
+    import shutil
+
+    if os.geteuid() != 0:
+        return cmd
+    if shutil.which("setpriv") is None:
+        raise RuntimeError("setpriv (util-linux) is needed to test unwritable folders as root")
+    return ["setpriv", "--bounding-set", "-dac_override,-dac_read_search", "--", *cmd]

@@ -98,7 +98,7 @@ def test_table1_has_the_papers_layout(table1):
     assert "| Variable | Effect | F-test | Post hoc analysis |" in md
     assert "Animation type and emotion" in md
     tex = (table1 / "table1.tex").read_text()
-    assert "\\begin{tabular}" in tex and "$F(4, 64)" in tex
+    assert "\\begin{longtable}" in tex and "$F(4, 64) = " in tex  # typeset by tests/test_analysis_latex.py
 
 
 def test_post_hoc_json_and_sentence_agree(table1):

@@ -197,11 +197,21 @@ def test_bad_config_is_a_project_error(raw, message):
         study_protocol_from_dict(raw, "protocol.toml")
 
 
-def test_load_from_toml_keeps_other_tables_out(tmp_path):
+def test_load_from_toml_checks_other_tables_as_protocol_run_does(tmp_path):
     path = tmp_path / "protocol.toml"
-    path.write_text("seed = 5\n[render]\nwhatever = 1\n[study]\nrepetitions = 2\n", encoding="utf-8")
+    path.write_text("seed = 5\n[render]\nwidth = 320\n[study]\nrepetitions = 2\n", encoding="utf-8")
     spec = load_study_config(path)
     assert spec.study.seed == 5 and spec.study.repetitions == 2
+    # the whole file is checked: an unknown key in another table, or at the top, is refused
+    for body, where in (("[render]\nwhatever = 1\n", "render.whatever"), ("repetitons = 3\n", "repetitons")):
+        (tmp_path / "typo.toml").write_text(body, encoding="utf-8")
+        with pytest.raises(ToonfaceError, match=rf"typo\.toml: protocol config: {where}: unknown key"):
+            load_study_config(tmp_path / "typo.toml")
+    # the protocol engineer's entry point validates only the study's two tables of a parsed dict
+    assert (
+        study_protocol_from_dict({"render": {"whatever": 1}, "study": {"repetitions": 2}}).study.repetitions
+        == 2
+    )
     assert spec.simulation.participants == 18 and spec.simulation.female == 7
     assert spec.simulation.refined_participants == 14 and spec.simulation.refined_female == 6
     (tmp_path / "broken.toml").write_text("[study\n", encoding="utf-8")

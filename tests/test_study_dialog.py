@@ -30,9 +30,9 @@ def fill():
     box.button(QtWidgets.QDialogButtonBox.StandardButton.Ok).click()
 
 QtCore.QTimer.singleShot(300, fill)
-from study.cli import _ask_participant
+from study.launch import ask_participant
 ns = argparse.Namespace(participant=None, age=None, sex=None)
-_ask_participant(ns)
+ask_participant(ns)
 print(ns.participant, ns.sex, ns.age)
 """
 

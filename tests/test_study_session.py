@@ -112,10 +112,11 @@ def test_session_rows_follow_the_schedule(setup):
     # every clip shown with every 2nd frame (model frame_step = 2), flip times logged
     frames = (out / "frames" / "study-toonface_subject-P01_session-1_frames.csv").read_text().splitlines()
     per_trial = {}
+    assert frames[0] == "trial,playback,clip_id,clip_frame,flip_time,dropped"
     for line in frames[1:]:
-        trial, _, frame, t, dropped = line.split(",")
+        trial, playback, _, frame, t, dropped = line.split(",")
         per_trial.setdefault(int(trial), []).append(int(frame))
-        assert float(t) > 1e9 and dropped == "0"
+        assert float(t) > 1e9 and dropped == "0" and playback == "1"
     assert per_trial == {t: [0, 2, 4, 6] for t in range(1, 9)}
 
 
@@ -247,7 +248,7 @@ def test_realtime_session_with_simulated_keys(setup, tmp_path):
     frames = (out / "frames" / "study-toonface_subject-P03_session-1_frames.csv").read_text().splitlines()[1:]
     per_trial: dict[int, list[tuple[int, float, int]]] = {}
     for line in frames:
-        trial, _, frame, t, dropped = line.split(",")
+        trial, _, _, frame, t, dropped = line.split(",")
         per_trial.setdefault(int(trial), []).append((int(frame), float(t), int(dropped)))
     for trial, flips in per_trial.items():
         shown = [f for f, _, _ in flips]

@@ -77,10 +77,56 @@ def test_one_writer_per_session_and_a_cut_header_is_rewritten(tmp_path):
     with pytest.raises(ToonfaceError, match="open in another process"):
         ResponseStore(tmp_path / "ds", "toonface", "P01", 1, resume=True)
     store.close()
+    # closed without an answer: nothing is left that could block the next start
+    assert not (tmp_path / "ds").exists()
     # a crash while the header was being written leaves half a header line
     path = store.path
+    path.parent.mkdir(parents=True)
     path.write_bytes(b"participant,sex,ag")
     again = ResponseStore(tmp_path / "ds", "toonface", "P01", 1, resume=True)
     again.append_answer(answer(1, "expressive", 3))
     again.close()
     assert list(read_responses(path).rating) == [3]
+
+
+def test_playback_ids_count_each_trials_showings_across_stores(tmp_path):
+    store = ResponseStore(tmp_path / "ds", "toonface", "P01", 1, resume=False)
+    assert store.append_frames(1, "anger-hmm-1", [(0, 1.7e9, 0), (1, 1.7e9 + 0.04, 0)]) == 1
+    assert store.append_frames(1, "anger-hmm-1", [(0, 1.7e9 + 1, 0)]) == 2  # shown again (ESC + N)
+    assert store.append_frames(2, "anger-artist-1", [(0, 1.7e9 + 2, 0)]) == 1
+    assert store.append_frames(3, "anger-artist-1", []) == 0  # nothing shown (headless): no rows
+    store.append_answer(answer(1, "expressive"))
+    store.close()
+    frames = store.frames_path
+    with frames.open("ab") as fh:  # a crash in the middle of a frame row
+        fh.write(b"2,2,anger-art")
+    again = ResponseStore(tmp_path / "ds", "toonface", "P01", 1, resume=True)
+    assert again.append_frames(2, "anger-artist-1", [(0, 1.7e9 + 3, 0)]) == 2
+    assert again.append_frames(1, "anger-hmm-1", [(0, 1.7e9 + 4, 0)]) == 3
+    again.close()
+    lines = frames.read_text().splitlines()
+    assert lines[0] == "trial,playback,clip_id,clip_frame,flip_time,dropped"
+    assert [tuple(ln.split(",")[:2]) for ln in lines[1:]] == [
+        ("1", "1"), ("1", "1"), ("1", "2"), ("2", "1"), ("2", "2"), ("1", "3"),
+    ]  # fmt: skip
+
+
+def test_a_frame_log_of_another_layout_is_refused_before_anything_changes(tmp_path):
+    store = ResponseStore(tmp_path / "ds", "toonface", "P01", 1, resume=False)
+    store.append_answer(answer(1, "expressive"))
+    store.close()
+    store.frames_path.write_text("trial,clip_id,clip_frame,flip_time,dropped\n1,a,0,1.0,0\n")
+    before = store.path.read_bytes()
+    with pytest.raises(ToonfaceError, match="frame log has columns"):
+        ResponseStore(tmp_path / "ds", "toonface", "P01", 1, resume=True)
+    assert store.path.read_bytes() == before
+
+
+def test_an_answer_without_age_is_written_empty_and_read_back(tmp_path):
+    store = ResponseStore(tmp_path / "ds", "toonface", "P01", 1, resume=False)
+    row = answer(1, "expressive")
+    row["age"] = None
+    store.append_answer(row)
+    store.close()
+    df = read_responses(store.path)
+    assert df.age.isna().all() and list(df.rating) == [4]

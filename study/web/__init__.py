@@ -1,0 +1,13 @@
+"""The rating experiment online: a static jsPsych site and a JATOS study package, and their results.
+
+- :mod:`study.web.slots`: participant slots, each with the schedule :mod:`study.design` makes
+  for that id and group (the site embeds them; nothing is randomized in the browser).
+- :mod:`study.web.site`: ``toonface study export-web`` writes the site and the ``.jzip``.
+- :mod:`study.web.jatos`: the JATOS study archive (``.jas`` properties + assets folder).
+- :mod:`study.web.records`: the answer records the site sends (JATOS) or downloads (CSV).
+- :mod:`study.web.importer`: ``toonface study import-web`` validates them and writes the
+  psych-DS response store of :mod:`study.store`.
+- :mod:`study.web.cli`: the two sub-commands.
+
+Plain Python: nothing here imports psychopy.
+"""
