@@ -125,8 +125,10 @@ def main(argv: list[str] | None = None) -> int:
     if a.command == "clips":
         return _clips(a)
     if a.command == "sheet":
+        from common.atomic import check_output_folder
         from render.sheet import contact_sheet, sheet_rows_from_manifest
 
+        check_output_folder(a.out.parent if str(a.out.parent) else Path("."))  # before any work
         rows = sheet_rows_from_manifest(a.manifest, a.clips, emotion=a.emotion, example=a.example)
         contact_sheet(None, a.out, columns=a.columns, thumb_width=a.thumb_width, rows=rows)
         print(a.out)
