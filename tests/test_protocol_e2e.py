@@ -115,8 +115,12 @@ def test_mouth_and_jaw_come_from_mocap_in_every_clip(quick_run):
             frames = np.linspace(0, take[name].end, 9)
             assert np.allclose(take[name].evaluate(frames), mocap[name].evaluate(frames / scale), atol=1e-9)
         if c["condition"] not in ("mocap",):
-            # and the stylized channels are not the mocap's: far fewer keys
-            assert len(take["browDownLeft"]) < 0.5 * len(mocap["browDownLeft"]), c["clip_id"]
+            # and the stylized channels are not the mocap's: far fewer keys (an artist face keys
+            # only the channels it animates: blinks on every default face, brows on some)
+            present = [n for n in ("browDownLeft", "eyeBlinkLeft") if n in take.curves]
+            assert present, c["clip_id"]
+            for name in present:
+                assert len(take[name]) < 0.5 * len(mocap[name]), (c["clip_id"], name)
 
 
 def test_every_simulated_participant_answered_every_trial(quick_run):

@@ -63,8 +63,9 @@ def test_dask_cluster_gives_the_same_stylized_takes_as_local(tmp_path):
         write_take(t.subset(channels), p)
         db_files.append(str(p))
     take = performance_take("anger", 9100, 3.0).subset(channels)
-    jobs = [(take, tuple(db_files), "distance", {"emotion": "anger"}, "t1"),
-            (take, tuple(db_files), "distance", {"emotion": "anger", "k": 4}, "t2")]  # fmt: skip
+    db = (tuple(db_files), ())  # the database files, and the library faces held out of it (none)
+    jobs = [(take, db, "distance", {"emotion": "anger"}, "t1"),
+            (take, db, "distance", {"emotion": "anger", "k": 4}, "t2")]  # fmt: skip
     local = map_ordered(InlineExecutor(), stylize_job, jobs, progress=False)
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, host="127.0.0.1"
