@@ -94,7 +94,9 @@ def library_bridge(
     the smoothed mocap by more than ``tol`` gets a flat key (an extreme keyed
     flat, so that two close values make a hold); then, while the curve strays
     more than ``tol`` from the smoothed mocap, a breakdown key with the
-    performer's slope goes at the frame of largest deviation.  With
+    performer's slope goes at the frame of largest deviation, for the
+    tolerance never closer than 3 frames to another key (so tracker jitter
+    on a small channel does not get a key every frame).  With
     ``max_miss``, the curve also stays within it of the raw mocap: a fast
     extreme the smoothing flattens (a blink) is keyed at the raw value.
     """
@@ -106,7 +108,9 @@ def library_bridge(
         ordered = [keys[i] for i in sorted(keys)]
         w = quick_samples(ordered, frames)
         dev = np.abs(w - motion.smooth[a : b + 1]) / tol
-        if max_miss is not None:
+        for i in keys:  # no tolerance key closer than 3 frames to another (jitter on a small channel)
+            dev[max(0, i - a - 2) : i - a + 3] = 0.0
+        if max_miss is not None:  # a miss of the raw mocap is keyed wherever it is
             dev = np.maximum(dev, np.abs(w - motion.p[a : b + 1]) / max_miss)
         dev[[i - a for i in keys]] = 0.0
         j = int(np.argmax(dev))
