@@ -14,7 +14,6 @@ checks the files of a quick run.
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -29,26 +28,31 @@ SCHEMA = "toonface.protocol.comparison/1"
 MEASURES = ("keys", "rms", "max_dev", "style_distance", "coverage", "lr_asymmetry", "jitter")
 
 
-@functools.lru_cache(maxsize=4)
-def _library(files: tuple[str, ...], db: tuple[tuple[str, ...], tuple[str, ...]]) -> StyleFeatures:
-    """The library's style features: ``[comparison] library`` files, else the whole database."""
+def library_features(files: Sequence[str], db_files: Sequence[str]) -> StyleFeatures:
+    """The style features of the library the outputs are measured against.
+
+    ``[comparison] library`` files, else the whole database (its files, or the
+    packaged default with no face held out).  Read on the driver: the jobs
+    carry the features, so workers need none of the files.
+    """
     from protocol.stylize_stage import load_database
     from stylize.database import read_database
 
-    return style_features((read_database(files) if files else load_database(db[0])).takes)
+    return style_features((read_database(tuple(files)) if files else load_database(tuple(db_files))).takes)
 
 
 def comparison_job(job: tuple[Any, ...]) -> list[dict[str, Any]]:
-    """One take's rows; ``job`` is (take, db_files, library_files, params, baselines, sweep, mains, name)."""
-    from protocol.stylize_stage import load_database
+    """One take's rows; ``job`` is (take, database source, library features, params, baselines, sweep,
+    mains, name), the database source as :func:`protocol.stylize_stage.database_source` gives it."""
+    from protocol.stylize_stage import job_database
     from stylize.compare import compare_take
 
-    take, db_files, lib_files, params, baselines, sweep, mains, name = job
+    take, db, library, params, baselines, sweep, mains, name = job
     mains = {m: (t, Report.model_validate(r)) for m, (t, r) in mains.items()}
     rows = compare_take(
         take,
-        load_database(*db_files),
-        _library(tuple(lib_files), db_files),
+        job_database(db),
+        library,
         params,
         baselines=baselines,
         sweep=sweep,

@@ -75,6 +75,26 @@ def open_executor(spec: str = "local", jobs: int = 1, timeout: float = 10.0) -> 
         client.close()
 
 
+def worker_threads(executor: Any) -> int | None:
+    """The threads of every worker of a Dask cluster behind ``executor`` (None for a local executor)."""
+    client = getattr(executor, "_client", None)
+    if client is None or not hasattr(client, "nthreads"):
+        return None
+    try:
+        return int(sum(client.nthreads().values()))
+    except (OSError, TimeoutError):
+        return None
+
+
+def describe_executor(executor: Any) -> str:
+    """`` (N workers, M threads)`` for a Dask executor, ``""`` otherwise (for the run's first line)."""
+    client = getattr(executor, "_client", None)
+    threads = worker_threads(executor)
+    if client is None or threads is None:
+        return ""
+    return f" ({len(client.nthreads())} worker(s), {threads} thread(s))"
+
+
 def map_ordered(
     executor: cf.Executor,
     fn: Callable[..., T],

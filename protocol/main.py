@@ -6,6 +6,9 @@
     toonface protocol run [--config FILE] [--out DIR] [--quick] [--from STAGE]
                           [--executor local|dask://HOST:PORT] [-j N] [--no-progress]
 
+``-j`` defaults to the cores this process may use (``common.cli.default_jobs``);
+the run's first line says the number chosen.
+
 ``run`` joins the stages stylize -> render -> study -> analysis -> report
 through their files under ``DIR/<stage>/``; a stage whose inputs (content
 hashes of files, its config tables, its code) are unchanged is skipped,
@@ -21,10 +24,10 @@ import sys
 import time
 from pathlib import Path
 
-from common.cli import Parser, subcommands
+from common.cli import Parser, default_jobs, subcommands
 from common.errors import ToonfaceError
 from protocol.config import apply_quick, init_config, load_config
-from protocol.executor import open_executor, parse_executor
+from protocol.executor import describe_executor, open_executor, parse_executor
 from protocol.pipeline import STAGE_NAMES, preflight, stages
 from protocol.runner import RunContext, claim_out_dir, run_stages
 
@@ -43,7 +46,8 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--quick", action="store_true", help="smoke run: short small clips, few participants")
     pr.add_argument("--from", dest="from_stage", choices=STAGE_NAMES, default=None, help="re-run from here")
     pr.add_argument("--executor", default="local", help="local | dask://HOST:PORT (stylize and render)")
-    pr.add_argument("-j", "--jobs", type=int, default=1, help="parallel jobs (local executor)")
+    pr.add_argument("-j", "--jobs", type=int, default=None,
+                    help="parallel jobs (default: the cores this process may use)")  # fmt: skip
     pr.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p
 
@@ -65,8 +69,9 @@ def run(args: argparse.Namespace) -> int:
     if args.quick:
         config = apply_quick(config)
     parse_executor(args.executor)
-    if args.jobs < 1:
-        raise ToonfaceError(f"-j {args.jobs}: the number of jobs must be at least 1")
+    jobs = default_jobs() if args.jobs is None else args.jobs
+    if jobs < 1:
+        raise ToonfaceError(f"-j {jobs}: the number of jobs must be at least 1")
     # a smoke run never overwrites the full run's files
     default_out = Path("out") / (config.name + ("-quick" if args.quick else ""))
     out = args.out if args.out is not None else default_out
@@ -75,14 +80,18 @@ def run(args: argparse.Namespace) -> int:
         config_path=config_file,
         base=base,
         out=out.resolve(),
-        jobs=args.jobs,
+        jobs=jobs,
         quick=args.quick,
         progress=not args.no_progress,
         executor_spec=args.executor,
     )
     preflight(ctx)
     claim_out_dir(ctx.out, config.name)
-    with open_executor(args.executor, args.jobs) as executor:
+    how = "the cores this process may use" if args.jobs is None else "given"
+    with open_executor(args.executor, jobs) as executor:
+        # the run's first line: what runs where, and the -j chosen
+        ctx.log(f"protocol: {config.name}{' --quick' if args.quick else ''}: -j {jobs} ({how}), "
+                f"executor {args.executor}{describe_executor(executor)}, out {ctx.out}")  # fmt: skip
         ctx.executor = executor
         status = run_stages(ctx, stages(), from_stage=args.from_stage)
     ran = [k for k, v in status.items() if v == "ran"]

@@ -7,7 +7,10 @@ Writes under ``OUT/render/``:
 - ``stimuli.json``: the stimulus manifest (``data_schema/stimuli.py``) of every
   clip of both experiments, takes from ``OUT/stylize/takes/``;
 - ``clips/``: the rendered MP4s and ``clips/manifest.json`` (``data_schema/clips.py``),
-  made by ``render.clips.render_clips``;
+  made by ``render.clips.render_clips``: ``-j`` batches side by side here, or
+  on a Dask cluster one batch per worker thread (at least ``-j``); each batch
+  carries its takes, rig and WAVs as bytes and brings its MP4s back, so
+  workers need no disk shared with this process (``render/payload.py``);
 - ``sheet.png``: the contact sheet (conditions as rows, time as columns).
 """
 
@@ -21,6 +24,7 @@ from typing import Any
 from common.atomic import atomic_write
 from common.errors import ToonfaceError
 from protocol.audio import make_audio
+from protocol.executor import worker_threads
 from protocol.hashing import file_sha256
 from protocol.runner import RunContext, stage_output_hash
 
@@ -109,7 +113,9 @@ def run_render(ctx: RunContext, work: Path) -> None:
     clips_dir = work / "clips"
     clips_dir.mkdir()
     executor = ctx.executor if ctx.executor_spec != "local" else None
-    summary = render_clips(stim, clips_dir, jobs=ctx.jobs, progress=ctx.progress, executor=executor)
+    # on a cluster: a batch for every worker thread (at least -j); here: -j Blender processes
+    jobs = max(ctx.jobs, worker_threads(executor) or 0) if executor is not None else ctx.jobs
+    summary = render_clips(stim, clips_dir, jobs=jobs, progress=ctx.progress, executor=executor)
     failed = _failed(summary)
     if failed:
         raise ToonfaceError(f"render: {len(failed)} clip(s) failed: {', '.join(failed[:5])}")

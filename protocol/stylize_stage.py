@@ -60,6 +60,29 @@ def held_out(c: Any) -> tuple[str, ...]:
     return tuple(s.face for s in c.artist if s.face is not None)
 
 
+DatabaseSource = Database | tuple[str, ...]
+
+
+def database_source(ctx: RunContext) -> DatabaseSource:
+    """What a job needs to have the run's database on any worker.
+
+    The packaged default (every worker has the package) travels as the faces
+    held out of it; a database from ``[database] files`` is read here and
+    travels itself, so workers need no disk shared with this process
+    (``tests/test_protocol_executor.py`` runs jobs on a Dask cluster whose
+    workers cannot see the files).
+    """
+    c = ctx.config
+    if c.database.files:
+        return load_database(tuple(str(ctx.resolve(f)) for f in c.database.files), held_out(c))
+    return held_out(c)
+
+
+def job_database(source: DatabaseSource) -> Database:
+    """The database a :func:`database_source` names (read from the package at most once a process)."""
+    return source if isinstance(source, Database) else load_database((), tuple(source))
+
+
 def report_dict(report: Any) -> dict[str, Any]:
     """The stylize report as the JSON dict of data_schema/report.py."""
     for attr in ("to_json", "to_dict", "model_dump"):
@@ -80,8 +103,8 @@ def stylize_job(job: tuple[Any, ...]) -> tuple[Take, dict[str, Any]]:
     """One (mocap take, method) job: stylize the take's stylized channels against the database."""
     from stylize.pipeline import stylize
 
-    take, db_files, method, params, name = job
-    result, report = stylize(take, load_database(*db_files), method=method, **params)
+    take, db, method, params, name = job
+    result, report = stylize(take, job_database(db), method=method, **params)
     rep = report_dict(report)
     rep["take"] = name
     return result, rep
@@ -234,7 +257,7 @@ def _stylize_all(ctx: RunContext, mocap: dict[tuple[str, int], Take], methods: l
                  kept_of: dict[tuple[str, int], list[str]]) -> Styled:  # fmt: skip
     """Every (mocap take, method) job on the executor; results joined with the mocap's kept channels."""
     c = ctx.config
-    db_files = (tuple(str(ctx.resolve(f)) for f in c.database.files), held_out(c))
+    db = database_source(ctx)
     jobs, keys = [], []
     for (emo, ex), take in sorted(mocap.items()):
         sty = [ch for ch in take.channels if ch not in kept_of[(emo, ex)]]
@@ -242,7 +265,7 @@ def _stylize_all(ctx: RunContext, mocap: dict[tuple[str, int], Take], methods: l
             params = dict(getattr(c.methods, m))
             if c.methods.same_emotion:
                 params.setdefault("emotion", emo)
-            jobs.append((take.subset(sty), db_files, m, params, clip_id(emo, "mocap", ex)))
+            jobs.append((take.subset(sty), db, m, params, clip_id(emo, "mocap", ex)))
             keys.append((emo, ex, m))
     results = map_ordered(ctx.executor, stylize_job, jobs, desc="stylize", progress=ctx.progress)
     styled: Styled = {}
@@ -360,14 +383,16 @@ def run_stylize(ctx: RunContext, work: Path) -> None:
 def _compare(ctx: RunContext, work: Path, mocap: dict[tuple[str, int], Take], styled: Styled,
              methods: list[str], kept_of: dict[tuple[str, int], list[str]]) -> None:  # fmt: skip
     """Every matcher beside the baselines at its key count, per take (:mod:`protocol.comparison`)."""
-    from protocol.comparison import comparison_job, mains_of, write_comparison
+    from protocol.comparison import comparison_job, library_features, mains_of, write_comparison
     from stylize.database import DEFAULT_NAME
 
     c = ctx.config
-    db_files = (tuple(str(ctx.resolve(f)) for f in c.database.files), held_out(c))
+    db = database_source(ctx)
+    db_files = tuple(str(ctx.resolve(f)) for f in c.database.files)
     lib_files = tuple(str(ctx.resolve(f)) for f in c.comparison.library)
     jobs = []
     if c.comparison.baselines or c.comparison.sweep:
+        library = library_features(lib_files, db_files)  # read here: the jobs carry it to the workers
         for (emo, ex), take in sorted(mocap.items()):
             sty = [ch for ch in take.channels if ch not in kept_of[(emo, ex)]]
             params = {}
@@ -376,11 +401,11 @@ def _compare(ctx: RunContext, work: Path, mocap: dict[tuple[str, int], Take], st
                 if c.methods.same_emotion:
                     params[m].setdefault("emotion", emo)
             mains = mains_of(styled, emo, ex, sty)
-            jobs.append((take.subset(sty), db_files, lib_files, params, tuple(c.comparison.baselines),
+            jobs.append((take.subset(sty), db, library, params, tuple(c.comparison.baselines),
                          tuple(c.comparison.sweep), mains, clip_id(emo, "mocap", ex)))  # fmt: skip
     results = map_ordered(ctx.executor, comparison_job, jobs, desc="compare", progress=ctx.progress)
-    library = list(lib_files) or list(db_files[0]) or [DEFAULT_NAME]
-    write_comparison(work, [r for rows in results for r in rows], library)
+    library_names = list(lib_files) or list(db_files) or [DEFAULT_NAME]
+    write_comparison(work, [r for rows in results for r in rows], library_names)
 
 
 def _refined_conditions(c: Any) -> list[str]:

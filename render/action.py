@@ -23,8 +23,8 @@ import bpy
 import numpy as np
 
 from common.errors import ToonfaceError
-from curves.model import Curve, Take
 from curves import fcurves as K
+from curves.model import Curve, Take
 from render.channels import ChannelMap
 from render.rig import Rig
 

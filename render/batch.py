@@ -4,23 +4,24 @@ Run as ``python -m render batch JOB.json`` by :mod:`render.child`; never
 imported by the parent (bpy is not re-entrant, so each batch gets its own
 process).  The job file says what to do (``mode``):
 
-- ``clips``: render each clip to MP4 (frames to PNG, ffmpeg to H.264);
+- ``clips``: render each clip to MP4 (one animation render per clip where
+  the timing allows, frames streamed to ffmpeg, :mod:`render.frames`), each
+  clip from its rig's pristine scene (:mod:`render.pristine`);
 - ``export-blend``: write a take onto a rig and save a .blend for an animator;
 - ``import-blend``: read a .blend's action back into a take file.
 
 Progress goes to stdout as lines ``@@toonface {json}`` (Blender's own chatter
 is ignored by the parent); the results go to ``job["results"]`` as JSON.  A
 clip that fails is reported and the batch goes on (unless ``fail_fast``); no
-partial MP4 is left: frames render into a temporary folder, the MP4 is
-encoded under a temporary name and renamed only when complete.
+partial MP4 is left: the MP4 is encoded under a temporary name and renamed
+only when complete.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import math
-import shutil
+import os
 import sys
 import tempfile
 import time
@@ -35,9 +36,11 @@ from common.errors import ToonfaceError
 from curves.model import Take
 from render import action as A
 from render import scene as S
-from render.encode import check_wav, encode_mp4, readable
+from render.encode import Mp4Stream, check_wav, readable
+from render.frames import render_clip_frames
+from render.pristine import SceneCache
 from render.rig import Rig, load_rig
-from render.timing import clip_frame_times
+from render.timing import clip_frame_count
 
 PREFIX = "@@toonface "
 
@@ -95,12 +98,21 @@ def read_any_take(path: str | Path) -> Take:
     return read_take(p)
 
 
-def setup(spec: dict[str, Any], settings: S.RenderSettings) -> tuple[Take, Rig, dict[str, Any]]:
-    """Fresh scene, take, rig, action, camera: everything but the frames."""
+def setup(spec: dict[str, Any], settings: S.RenderSettings,
+          cache: SceneCache | None = None) -> tuple[Take, Rig, dict[str, Any]]:  # fmt: skip
+    """Fresh scene, take, rig, action, camera: everything but the frames.
+
+    With ``cache`` the scene is the cached pristine one of the rig and
+    settings (:mod:`render.pristine`), else it is built from factory settings.
+    """
     take = read_any_take(spec["take"])  # a .blend take is loaded and dropped again
-    scene = S.reset_scene()
-    rig = load_rig(spec.get("rig") or "toonface-head")
-    S.configure(scene, settings)
+    if cache is not None:
+        rig = cache.open(spec.get("rig") or "toonface-head", settings)
+        scene = bpy.context.scene
+    else:
+        scene = S.reset_scene()
+        rig = load_rig(spec.get("rig") or "toonface-head")
+        S.configure(scene, settings)
     name = f"toonface:{spec.get('clip_id', 'take')}"
     _, cmap = A.apply_take(take, rig, spec.get("channel_map") or None, name=name)
     if rig.procedural:
@@ -112,19 +124,6 @@ def setup(spec: dict[str, Any], settings: S.RenderSettings) -> tuple[Take, Rig, 
     return take, rig, {"missing_channels": cmap.missing, "mapped": cmap.pairs}
 
 
-def render_frames(take: Take, folder: Path, fps: float | None, clip_id: str) -> int:
-    """Render every clip frame of ``take`` to ``folder/f_00000.png`` ...; return the count."""
-    scene = bpy.context.scene
-    times = clip_frame_times(take, fps)
-    for i, t in enumerate(times):
-        whole = math.floor(t + 1e-9)
-        scene.frame_set(int(whole), subframe=float(max(t - whole, 0.0)))
-        scene.render.filepath = str(folder / f"f_{i:05d}.png")
-        bpy.ops.render.render(write_still=True)
-        emit("frame", clip_id=clip_id, frame=i, frames=len(times))
-    return len(times)
-
-
 def _sha256(path: Path) -> str:
     h = hashlib.sha256()
     with open(path, "rb") as fh:
@@ -133,46 +132,84 @@ def _sha256(path: Path) -> str:
     return h.hexdigest()
 
 
-def render_clip(spec: dict[str, Any], settings: S.RenderSettings) -> dict[str, Any]:
-    """Render one clip; every failure becomes ``{"ok": False, "error": ...}`` naming the clip."""
+def _cpu() -> float:
+    """CPU seconds of this process (every thread) and of its finished children (ffmpeg)."""
+    import resource
+
+    c = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + c.ru_utime + c.ru_stime
+
+
+_WAV_OK: set[tuple[str, int, int]] = set()
+
+
+def _check_wav_once(path: str) -> None:
+    """:func:`check_wav`, once per file state in this process (a batch's clips share their WAVs)."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        check_wav(path)  # raises the usual message
+        return
+    key = (str(path), st.st_size, st.st_mtime_ns)
+    if key not in _WAV_OK:
+        check_wav(path)
+        _WAV_OK.add(key)
+
+
+def render_clip(spec: dict[str, Any], settings: S.RenderSettings, cache: SceneCache | None = None,
+                animation: bool = True) -> dict[str, Any]:  # fmt: skip
+    """Render one clip to ``spec["out"]``; every failure becomes ``{"ok": False, "error": ...}`` naming it.
+
+    The MP4 appears only when complete (a temporary name, renamed);
+    ``spec["keep_frames"]`` (a folder) also gets the clip's frames as PNG.
+    ``seconds_setup`` / ``seconds_frames`` split the clip's time into the
+    scene (take, rig, action, camera) and the frames (render and encode);
+    ``cpu_frames`` is the frames' CPU seconds, this process's and ffmpeg's.
+    ``tests/test_render_blender.py`` renders every control, user rigs and
+    every kind of failing clip through it.
+    """
     clip_id = spec["clip_id"]
     out = Path(spec["out"])
     result: dict[str, Any] = {"clip_id": clip_id, "ok": False, "path": str(out)}
-    frames_dir: Path | None = None
     t0 = time.perf_counter()
     try:
         if not out.parent.is_dir():
             raise ToonfaceError("output folder does not exist", path=out.parent)
         if spec.get("audio"):
-            check_wav(spec["audio"])
-        take, _, info = setup(spec, settings)
+            _check_wav_once(spec["audio"])
+        take, _, info = setup(spec, settings, cache)
         result.update(info)
         if info["missing_channels"]:
             emit("missing", clip_id=clip_id, channels=info["missing_channels"])
-        try:
-            frames_dir = Path(tempfile.mkdtemp(prefix=f".{clip_id}.frames.", dir=out.parent))
-        except OSError as exc:
-            raise ToonfaceError(f"output folder is not writable ({exc.strerror})", path=out.parent) from None
-        n = render_frames(take, frames_dir, settings.fps, clip_id)
         fps = settings.fps or take.fps
-        with atomic_path(out) as tmp:
-            encode_mp4(frames_dir / "f_%05d.png", n, fps, tmp, spec.get("audio"))
-        readable(out)
-        if spec.get("keep_frames"):
-            keep = Path(spec["keep_frames"])
+        n = clip_frame_count(take, settings.fps)
+        keep = Path(spec["keep_frames"]) if spec.get("keep_frames") else None
+        if keep is not None:
             keep.mkdir(parents=True, exist_ok=True)
-            for f in sorted(frames_dir.glob("f_*.png")):
-                shutil.copy2(f, keep / f.name)
+        t1, cpu1 = time.perf_counter(), _cpu()
+
+        def frame_event(i: int, k: int) -> None:
+            emit("frame", clip_id=clip_id, frame=i, frames=k)
+
+        with atomic_path(out) as tmp:
+            stream = Mp4Stream(tmp, settings.width, settings.height, fps, n, spec.get("audio"), keep)
+            try:
+                render_clip_frames(take, settings.fps, stream, on_frame=frame_event, animation=animation)
+            except BaseException:
+                stream.abort()
+                raise
+            stream.close()
+        readable(out)
         result.update(ok=True, frames=n, fps=fps, duration=n / fps, sha256=_sha256(out))
         result.update(width=settings.width, height=settings.height, audio=bool(spec.get("audio")))
+        result.update(
+            seconds_setup=t1 - t0, seconds_frames=time.perf_counter() - t1, cpu_frames=_cpu() - cpu1
+        )
     except ToonfaceError as exc:
         result["error"] = f"clip {clip_id!r}: {exc}"
     except Exception as exc:  # a Blender/ffmpeg surprise must not stop the batch
         result["error"] = f"clip {clip_id!r}: {type(exc).__name__}: {exc}"
         result["traceback"] = traceback.format_exc()
-    finally:
-        if frames_dir is not None:
-            shutil.rmtree(frames_dir, ignore_errors=True)
     result["seconds"] = time.perf_counter() - t0
     emit("clip", **{k: v for k, v in result.items() if k != "traceback"})
     return result
@@ -189,13 +226,16 @@ def _settings(raw: dict[str, Any]) -> S.RenderSettings:
 
 
 def run_clips(job: dict[str, Any]) -> list[dict[str, Any]]:
+    """Every clip of the job in this one Blender process, each from its rig's pristine scene."""
     settings = _settings(job.get("render", {}))
     results = []
-    for spec in job["clips"]:
-        r = render_clip(spec, settings)
-        results.append(r)
-        if not r["ok"] and job.get("fail_fast"):
-            break
+    with tempfile.TemporaryDirectory(prefix="toonface-pristine-") as tmp:
+        cache = SceneCache(tmp)
+        for spec in job["clips"]:
+            r = render_clip(spec, settings, cache, animation=job.get("animation", True))
+            results.append(r)
+            if not r["ok"] and job.get("fail_fast"):
+                break
     return results
 
 

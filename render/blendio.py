@@ -15,7 +15,7 @@ from pathlib import Path
 
 from common.errors import ToonfaceError
 from curves.model import Take
-from render.child import run_job
+from render.child import run_child
 
 
 def _take_file(take: Take | str | Path, tmp: Path) -> str:
@@ -46,7 +46,7 @@ def export_blend(take: Take | str | Path, rig: str | Path, out: str | Path,
     with tempfile.TemporaryDirectory(prefix="toonface-export-") as tmp:
         job = {"mode": "export-blend", "take": _take_file(take, Path(tmp)), "rig": rig_spec,
                "out": str(out), "channel_map": channel_map or {}, "clip_id": out.stem}  # fmt: skip
-        (result,) = run_job(job)
+        (result,) = run_child(job)
     if not result.get("ok"):
         raise ToonfaceError(str(result.get("error")))
     return result
@@ -61,7 +61,7 @@ def read_blend(path: str | Path, action: str | None = None) -> Take:
         raise ToonfaceError(".blend file does not exist", path=path)
     with tempfile.TemporaryDirectory(prefix="toonface-import-") as tmp:
         out = Path(tmp) / "take.json"
-        (result,) = run_job({"mode": "import-blend", "blend": str(path), "out": str(out), "action": action})
+        (result,) = run_child({"mode": "import-blend", "blend": str(path), "out": str(out), "action": action})
         if not result.get("ok"):
             raise ToonfaceError(str(result.get("error")))
         return read_take(out)

@@ -1,9 +1,12 @@
 """Run a job in a child Blender process and collect its results (parent side, no bpy).
 
 bpy is not re-entrant, so every batch of clips gets its own
-``python -m render batch JOB.json`` process.  :func:`run_job` is a plain
-module-level function, so it can also be sent to a ``concurrent.futures``
-executor or a dask ``distributed.Client`` (``.submit(run_job, job)``).
+``python -m render batch JOB.json`` process (:func:`run_child`, a job
+naming files of this machine).  :func:`run_job` is what the driver sends
+to a ``concurrent.futures`` executor or a Dask ``distributed.Client``
+(``.submit(run_job, payload)``): a batch that carries its input files as
+bytes (:mod:`render.payload`) and returns its MP4s as bytes, so it runs
+the same on any worker, with or without a disk shared with the driver.
 """
 
 from __future__ import annotations
@@ -19,11 +22,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from render import payload as P
+
 PREFIX = "@@toonface "
 REPO = Path(__file__).resolve().parents[1]
 
 
-def run_job(job: dict[str, Any], on_event: Callable[[dict[str, Any]], None] | None = None) -> list[dict]:
+def run_child(job: dict[str, Any], on_event: Callable[[dict[str, Any]], None] | None = None) -> list[dict]:
     """Run ``job`` (see :mod:`render.batch`) in a child process; return its result list.
 
     ``on_event`` receives each progress event (``frame``, ``clip``,
@@ -72,3 +77,82 @@ def run_job(job: dict[str, Any], on_event: Callable[[dict[str, Any]], None] | No
         if not job.get("clips"):
             lost = [{"ok": False, "error": why}]
         return [{k: v for k, v in e.items() if k != "event"} for e in seen] + lost
+
+
+def run_job(batch: dict[str, Any], on_event: Callable[[dict[str, Any]], None] | None = None) -> list[dict]:
+    """Render a self-contained batch (:mod:`render.payload`) here; return one result per clip.
+
+    The batch's files are written into a new temporary folder of this
+    machine, its clips rendered by one child Blender process, and every
+    result comes back with the clip's MP4 as ``result["mp4"]`` (bytes) and,
+    with ``keep_frames``, its PNG frames as ``result["frames_png"]`` (name ->
+    bytes).  No path of this machine is returned: messages name files by
+    the tokens of :func:`render.payload.tokenize`.  A worker whose render
+    code differs from the driver's fails every clip, saying so.
+    ``tests/test_render_cluster.py`` runs it on workers that cannot see the
+    driver's folders; ``tests/test_render_units.py`` the refusals.
+    """
+    clips = batch.get("clips", [])
+    if batch.get("schema") != P.SCHEMA:
+        return _fail_all(clips, f"not a render batch of this toonface version ({batch.get('schema')!r})")
+    if batch.get("code") != P.code_digest():
+        return _fail_all(clips, "this worker's toonface render code differs from the driver's; install the "
+                                "driver's version on every worker")  # fmt: skip
+    with tempfile.TemporaryDirectory(prefix="toonface-batch-") as tmp:
+        root = Path(tmp)
+        job, tokens = _local_job(batch, root)
+
+        def relay(ev: dict[str, Any]) -> None:
+            assert on_event is not None
+            on_event({k: P.tokenize(v, tokens, root) if isinstance(v, str) else v for k, v in ev.items()})
+
+        results = run_child(job, relay if on_event is not None else None)
+        return [_collect(r, root / "out", tokens, root) for r in results]
+
+
+def _local_job(batch: dict[str, Any], root: Path) -> tuple[dict[str, Any], dict[str, str]]:
+    """The batch's files written under ``root/in``; the child's job naming them; local path -> token."""
+    inputs, outs = root / "in", root / "out"
+    outs.mkdir()
+    P.materialize(batch["files"], inputs)
+    tokens: dict[str, str] = {}
+
+    def local(key: str | None) -> str | None:
+        if key is None:
+            return None
+        path = str(P.local_path(inputs, key))
+        tokens[path] = f"<<file:{key}>>"
+        return path
+
+    specs = []
+    for c in batch.get("clips", []):
+        cid = c["clip_id"]
+        out = str(outs / f"{cid}.mp4")
+        tokens[out] = f"<<out:{cid}>>"
+        rig = c.get("rig") or "toonface-head"
+        spec = {**c, "take": local(c["take"]), "audio": local(c.get("audio")), "out": out}
+        spec["rig"] = rig if rig == "toonface-head" else local(rig)
+        spec["keep_frames"] = str(outs / f"{cid}.frames") if batch.get("keep_frames") else None
+        specs.append(spec)
+    job = {"mode": "clips", "render": batch.get("render", {}), "fail_fast": batch.get("fail_fast", False),
+           "animation": batch.get("animation", True), "clips": specs}  # fmt: skip
+    return job, tokens
+
+
+def _collect(r: dict[str, Any], outs: Path, tokens: dict[str, str], root: Path) -> dict[str, Any]:
+    """One child result as the driver gets it: messages tokenized, the MP4 (and frames) as bytes."""
+    for k in ("error", "traceback"):
+        if isinstance(r.get(k), str):
+            r[k] = P.tokenize(r[k], tokens, root)
+    r.pop("path", None)
+    if r.get("ok"):
+        cid = r["clip_id"]
+        r["mp4"] = (outs / f"{cid}.mp4").read_bytes()
+        frames = outs / f"{cid}.frames"
+        if frames.is_dir():
+            r["frames_png"] = {f.name: f.read_bytes() for f in sorted(frames.glob("f_*.png"))}
+    return r
+
+
+def _fail_all(clips: list[dict[str, Any]], why: str) -> list[dict]:
+    return [{"clip_id": c["clip_id"], "ok": False, "error": f"clip {c['clip_id']!r}: {why}"} for c in clips]

@@ -1,6 +1,6 @@
 """`toonface render ...`: clips, contact sheets, comparisons, .blend round trips.
 
-    toonface render clips --manifest STIMULI.json --out clips/ [-j N] [--fail-fast]
+    toonface render clips --manifest STIMULI.json --out clips/ [-j N] [--fail-fast]   (-j: usable cores)
     toonface render sheet --manifest clips/manifest.json --out sheet.png [--clips ID ...]
     toonface render compare A.mp4 B.mp4 ... --out cmp.mp4 [--labels ...]
     toonface render export-blend TAKE --rig toonface-head --out FILE.blend
@@ -17,7 +17,7 @@ import json
 import sys
 from pathlib import Path
 
-from common.cli import Parser, subcommands
+from common.cli import Parser, default_jobs, subcommands
 from common.errors import ToonfaceError
 
 
@@ -28,7 +28,8 @@ def _parser() -> argparse.ArgumentParser:
     c = sub.add_parser("clips", help="render every clip of a stimulus manifest to MP4")
     c.add_argument("--manifest", required=True, type=Path, help="stimulus manifest (data_schema/stimuli.py)")
     c.add_argument("--out", required=True, type=Path, help="output folder for MP4s and manifest.json")
-    c.add_argument("-j", "--jobs", type=int, default=1, help="Blender processes side by side")
+    c.add_argument("-j", "--jobs", type=int, default=None,
+                   help="Blender processes side by side (default: the usable cores)")  # fmt: skip
     c.add_argument("--fail-fast", action="store_true", help="stop a batch at its first failing clip")
     c.add_argument("--keep-frames", action="store_true", help="also keep the PNG frames of each clip")
     c.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -81,8 +82,16 @@ def _clips(a: argparse.Namespace) -> int:
     over = {
         k: getattr(a, k) for k in ("engine", "width", "height", "samples", "fps") if getattr(a, k) is not None
     }
-    summary = render_clips(a.manifest, a.out, jobs=a.jobs, progress=not a.no_progress,
-                           fail_fast=a.fail_fast, keep_frames=a.keep_frames, overrides=over)  # fmt: skip
+    jobs = default_jobs() if a.jobs is None else a.jobs
+    if jobs < 1:
+        raise ToonfaceError(f"-j {jobs}: the number of jobs must be at least 1")
+    how = "the usable cores" if a.jobs is None else "given"
+
+    def announce(line: str) -> None:  # the run's first line: the clips and the -j chosen
+        print(f"render clips: {line} ({how})", file=sys.stderr, flush=True)
+
+    summary = render_clips(a.manifest, a.out, jobs=jobs, progress=not a.no_progress, fail_fast=a.fail_fast,
+                           keep_frames=a.keep_frames, overrides=over, announce=announce)  # fmt: skip
     for cid, chans in summary.missing.items():
         print(f"toonface: clip {cid!r}: the rig lacks {len(chans)} channel(s): {', '.join(chans)}",
               file=sys.stderr)  # fmt: skip

@@ -10,10 +10,12 @@ is written under a temporary name and renamed when complete.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import threading
 import time
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,7 +28,8 @@ from common.errors import ToonfaceError
 from data_schema.clips import ClipEntry, ClipManifest
 from data_schema.stimuli import RenderOptions, load_stimuli, resolve
 from render.child import run_job
-from render.timing import clip_frame_count
+from render.payload import SCHEMA, FileTable, code_digest, untokenize
+from render.timing import clip_frame_count, frame_count
 
 
 @dataclass(frozen=True)
@@ -66,11 +69,22 @@ class RenderSummary:
         return not self.failed
 
 
-def _frames_hint(take_path: Path, fps: float | None) -> int:
-    """Frames a clip will have, for the progress bar (0 if the parent cannot tell)."""
-    if take_path.suffix.lower() == ".blend" or not take_path.is_file():
+def _frames_hint(take_path: Path, data: bytes | None, fps: float | None) -> int:
+    """Frames a clip will have, for batching and the progress bar (0 if the parent cannot tell).
+
+    A canonical take's key times are read straight from its JSON (``data``,
+    the bytes the batch sends), five times faster than building the take;
+    other formats are read with ``curves.formats``.  The child reports any
+    real error of the clip.
+    """
+    if take_path.suffix.lower() == ".blend" or data is None:
         return 0
     try:
+        if take_path.suffix.lower() == ".json":
+            doc = json.loads(data)
+            if isinstance(doc, dict) and doc.get("format") == "toonface-take":
+                times = [float(k["time"]) for c in doc["curves"] for k in c["keys"]]
+                return frame_count(min(times), max(times), float(doc["fps"]), fps) if times else 1
         from curves.formats import read_take
 
         return clip_frame_count(read_take(take_path), fps)
@@ -107,6 +121,7 @@ def render_clips(
     fail_fast: bool = False,
     keep_frames: bool = False,
     overrides: dict[str, Any] | None = None,
+    announce: Callable[[str], None] | None = None,
 ) -> RenderSummary:
     """Render every clip of the stimulus manifest ``manifest`` into ``out_dir``.
 
@@ -123,8 +138,11 @@ def render_clips(
     executor : optional
         Anything with ``.submit(fn, *args)`` returning futures (a
         ``concurrent.futures`` executor, a dask ``distributed.Client``);
-        each batch is still a child process where it runs.  Frame progress
-        is shown only for local runs.
+        each batch is still a child process where it runs.  A batch carries
+        its input files and brings its MP4s back as bytes, and only this
+        process writes into ``out_dir``, so workers need no shared disk
+        (``tests/test_render_cluster.py``).  Frame progress is shown only
+        for local runs.
     fail_fast : bool
         Stop a batch at its first failing clip.
     keep_frames : bool
@@ -132,10 +150,18 @@ def render_clips(
     overrides : dict, optional
         Replace fields of the manifest's ``render`` block (engine, width,
         height, samples, fps), validated like the manifest.
+    announce : callable, optional
+        Called once with a line saying clips, batches and ``jobs``, after
+        the manifest and the output folder passed their checks (the CLI
+        prints it first).
 
     Returns
     -------
     RenderSummary
+        Clips in manifest order; a clip whose input this process cannot
+        read fails here, one whose rig, take or WAV is missing fails in its
+        batch, with the message the old in-place child gave
+        (``tests/test_render_blender.py``).
     """
     from tqdm import tqdm
 
@@ -151,28 +177,32 @@ def render_clips(
             where = ".".join(str(p) for p in err["loc"])
             raise ToonfaceError(f"render option {where}: {err['msg']}") from None
     render_opts = stim.render.model_dump()
-    specs = []
+    table = FileTable()
+    specs, early = [], []
     for c in stim.clips:
         take = resolve(base, c.take)
-        rig = c.rig if c.rig == "toonface-head" else str(resolve(base, c.rig))
-        specs.append(
-            {
+        try:
+            take_key = table.add(take)
+            spec = {
                 "clip_id": c.clip_id,
-                "take": str(take),
-                "rig": rig,
-                "audio": None if c.audio is None else str(resolve(base, c.audio)),
+                "take": take_key,
+                "rig": c.rig if c.rig == "toonface-head" else table.add(resolve(base, c.rig)),
+                "audio": None if c.audio is None else table.add(resolve(base, c.audio)),
                 "channel_map": c.channel_map,
                 "condition": c.condition,
                 "emotion": c.emotion,
                 "example": c.example,
-                "out": str(out_dir / f"{c.clip_id}.mp4"),
-                "keep_frames": str(out_dir / f"{c.clip_id}.frames") if keep_frames else None,
-                "_frames": _frames_hint(take, stim.render.fps),
+                "_frames": _frames_hint(take, table.files.get(take_key), stim.render.fps),
             }
-        )
+        except ToonfaceError as exc:  # an input this process cannot read: that clip fails here
+            early.append({"clip_id": c.clip_id, "ok": False, "error": f"clip {c.clip_id!r}: {exc}"})
+            continue
+        specs.append(spec)
     batches = _batches(specs, jobs)
+    if announce is not None:
+        announce(f"{len(stim.clips)} clip(s) in {len(batches)} batch(es), -j {jobs}")
     total_frames = sum(s["_frames"] for s in specs)
-    bar_clips = tqdm(total=len(specs), desc="clips", unit="clip", disable=not progress, position=0)
+    bar_clips = tqdm(total=len(stim.clips), desc="clips", unit="clip", disable=not progress, position=0)
     bar_frames = tqdm(total=total_frames or None, desc="frames", unit="frame", disable=not progress,
                       position=1)  # fmt: skip
     lock = threading.Lock()
@@ -185,35 +215,67 @@ def render_clips(
             elif ev.get("event") == "clip":
                 bar_clips.update(1)
                 if not ev.get("ok"):
-                    bar_clips.write(f"toonface: {ev.get('error')}")
+                    bar_clips.write(f"toonface: {untokenize(ev.get('error'), table.labels, out_dir)}")
                     hint = hints.get(ev.get("clip_id"), 0)
                     if bar_frames.total:  # the frames this clip will not render
                         bar_frames.total = max(bar_frames.n, bar_frames.total - hint)
                         bar_frames.refresh()
 
-    job_dicts = [
-        {"mode": "clips", "render": render_opts, "fail_fast": fail_fast,
-         "clips": [{k: v for k, v in s.items() if not k.startswith("_")} for s in b]}
-        for b in batches
-    ]  # fmt: skip
+    for r in early:
+        on_event({"event": "clip", **r})
+    payloads = [_payload(b, table, render_opts, fail_fast, keep_frames) for b in batches]
     results: list[dict[str, Any]] = []
     try:
         if executor is None:
-            with ThreadPoolExecutor(max_workers=len(job_dicts)) as pool:
-                futures = [pool.submit(run_job, j, on_event) for j in job_dicts]
+            with ThreadPoolExecutor(max_workers=max(1, len(payloads))) as pool:
+                futures = [pool.submit(run_job, j, on_event) for j in payloads]
                 for f in futures:
-                    results += f.result()
+                    results += [_store(r, out_dir, table.labels) for r in f.result()]
         else:
-            futures = [executor.submit(run_job, j) for j in job_dicts]
+            futures = [executor.submit(run_job, j) for j in payloads]
             for f in futures:
-                batch = f.result()
-                results += batch
-                for r in batch:
-                    on_event({"event": "clip", **r})
+                for r in f.result():
+                    results.append(_store(r, out_dir, table.labels))
+                    on_event({"event": "clip", **results[-1]})
     finally:
         bar_frames.close()
         bar_clips.close()
-    return _summarize(results, specs, out_dir, t0)
+    return _summarize(early + results, [*specs, *early], out_dir, t0)
+
+
+def _payload(batch: list[dict[str, Any]], table: FileTable, render_opts: dict[str, Any], fail_fast: bool,
+             keep_frames: bool) -> dict[str, Any]:  # fmt: skip
+    """One self-contained batch (:mod:`render.payload`): its clips and the bytes of their files."""
+    clips = [{k: v for k, v in s.items() if not k.startswith("_")} for s in batch]
+    keys = [
+        k for c in clips for k in (c["take"], c["audio"], None if c["rig"] == "toonface-head" else c["rig"])
+    ]
+    return {"schema": SCHEMA, "code": code_digest(), "render": render_opts, "fail_fast": fail_fast,
+            "keep_frames": keep_frames, "files": table.subset(keys), "clips": clips}  # fmt: skip
+
+
+def _store(r: dict[str, Any], out_dir: Path, labels: dict[str, str]) -> dict[str, Any]:
+    """Write a worker's clip into ``out_dir`` (only the driver writes there); its messages untokenized.
+
+    The MP4 is written atomically and only if its bytes have the SHA-256 the
+    worker computed; otherwise the clip fails.
+    """
+    r = {k: untokenize(v, labels, out_dir) for k, v in r.items()}
+    mp4, frames = r.pop("mp4", None), r.pop("frames_png", None)
+    cid = r.get("clip_id", "?")
+    r["path"] = str(out_dir / f"{cid}.mp4")
+    if not r.get("ok"):
+        return r
+    if mp4 is None or hashlib.sha256(mp4).hexdigest() != r.get("sha256"):
+        return {**r, "ok": False, "error": f"clip {cid!r}: the MP4 came back damaged from the render worker"}
+    with atomic_write(out_dir / f"{cid}.mp4", "wb", encoding=None) as fh:
+        fh.write(mp4)
+    if frames:
+        keep = out_dir / f"{cid}.frames"
+        keep.mkdir(exist_ok=True)
+        for name, data in frames.items():
+            (keep / Path(name).name).write_bytes(data)
+    return r
 
 
 def _summarize(results: list[dict[str, Any]], specs: list[dict[str, Any]], out_dir: Path,

@@ -30,16 +30,32 @@ def _font(size: int) -> ImageFont.FreeTypeFont | ImageFont.ImageFont:
 
 def video_frame(path: str | Path, index: int, fps: float, width: int | None = None) -> Image.Image:
     """Frame ``index`` of a video as an RGB image (optionally scaled to ``width``)."""
+    return video_frames(path, [index], width)[index]
+
+
+_PNG_END = b"IEND\xaeB`\x82"
+
+
+def video_frames(path: str | Path, indices: list[int], width: int | None = None) -> dict[int, Image.Image]:
+    """Frames ``indices`` of a video as RGB images (optionally scaled to ``width``), from one ffmpeg run.
+
+    The pictures are those of one ffmpeg run per frame (the same select and
+    scale filters; ``tests/test_render_blender.py`` compares them), at a
+    sixth of the cost for a six-column sheet row.
+    """
     from render.encode import _tool
 
-    vf = f"select=eq(n\\,{int(index)})" + (f",scale={int(width)}:-2" if width else "")
-    cmd = [_tool("ffmpeg"), "-nostdin", "-v", "error", "-i", str(path), "-vf", vf, "-frames:v", "1",
-           "-f", "image2pipe", "-vcodec", "png", "-"]  # fmt: skip
+    want = sorted({int(i) for i in indices})
+    pick = "+".join(f"eq(n\\,{i})" for i in want)
+    vf = f"select={pick}" + (f",scale={int(width)}:-2" if width else "")
+    cmd = [_tool("ffmpeg"), "-nostdin", "-v", "error", "-i", str(path), "-vf", vf, "-fps_mode", "passthrough",
+           "-frames:v", str(len(want)), "-f", "image2pipe", "-vcodec", "png", "-"]  # fmt: skip
     proc = subprocess.run(cmd, capture_output=True)
-    if proc.returncode != 0 or not proc.stdout:
-        msg = (proc.stderr.decode(errors="replace").strip().splitlines() or ["no frame"])[-1]
-        raise ToonfaceError(f"cannot read frame {index} ({msg})", path=path)
-    return Image.open(io.BytesIO(proc.stdout)).convert("RGB")
+    pngs = [chunk + _PNG_END for chunk in proc.stdout.split(_PNG_END)[:-1]]
+    if proc.returncode != 0 or len(pngs) != len(want):
+        msg = (proc.stderr.decode(errors="replace").strip().splitlines() or ["no such frame"])[-1]
+        raise ToonfaceError(f"cannot read frames {want} ({msg})", path=path)
+    return {i: Image.open(io.BytesIO(data)).convert("RGB") for i, data in zip(want, pngs, strict=True)}
 
 
 def sheet_rows_from_manifest(
@@ -96,7 +112,8 @@ def contact_sheet(
     for r in rows:
         n = int(r["frames"])
         idx = [round(j * (n - 1) / max(columns - 1, 1)) for j in range(columns)]
-        thumbs.append([(i, video_frame(r["path"], i, r["fps"], thumb_width)) for i in idx])
+        frames = video_frames(r["path"], idx, thumb_width)
+        thumbs.append([(i, frames[i]) for i in idx])
     tw, th = thumbs[0][0][1].size
     label_w, header_h, pad = 130, 26, 4
     sheet = Image.new("RGB", (label_w + columns * (tw + pad) + pad, header_h + len(rows) * (th + pad) + pad),

@@ -22,6 +22,7 @@ import pytest
 from data_schema.clips import load_clip_manifest
 from data_schema.responses import read_responses
 from protocol.config import apply_quick, load_config
+from tests.cluster import hidden_workers
 
 REPO = Path(__file__).resolve().parents[1]
 STAGES = ("stylize", "render", "study", "analysis", "report")
@@ -49,23 +50,28 @@ def _status(stderr: str) -> dict[str, str]:
 
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
-    """The quick run, its stylize and render batches sent to a local Dask cluster (--executor dask://)."""
+    """The quick run, its stylize and render batches sent to a Dask cluster (--executor dask://)
+    of two `dask worker` processes that cannot see the run's folder (:mod:`tests.cluster`)."""
     pytest.importorskip("bpy")
     distributed = pytest.importorskip("distributed")
     if shutil.which("ffmpeg") is None or (shutil.which("xvfb-run") is None and not os.environ.get("DISPLAY")):
         pytest.skip("needs ffmpeg and a display (or xvfb-run)")
-    out = tmp_path_factory.mktemp("quick") / "run"
-    with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, host="127.0.0.1"
-    ) as cluster:
-        spec = "dask://" + cluster.scheduler_address.removeprefix("tcp://")
-        load = os.getloadavg()[0]  # other work on this 2-core machine before the run
-        t0 = time.time()
-        proc = _run(["run", "--quick", "--out", str(out), "--executor", spec, "-j", "2", "--no-progress"],
-                    timeout=600)  # fmt: skip
-        seconds = time.time() - t0
-        prefixes = set(cluster.scheduler.task_prefixes)  # what the cluster ran, by function name
+    driver = tmp_path_factory.mktemp("quick")
+    out = driver / "run"
+    with distributed.LocalCluster(n_workers=0, processes=True, dashboard_address=None,
+                                  host="127.0.0.1") as cluster:  # fmt: skip
+        with hidden_workers(cluster.scheduler_address, tmp_path_factory.mktemp("workers"), driver) as hide:
+            with distributed.Client(cluster.scheduler_address) as client:
+                client.wait_for_workers(2, timeout=120)
+            spec = "dask://" + cluster.scheduler_address.removeprefix("tcp://")
+            load = os.getloadavg()[0]  # other work on this 2-core machine before the run
+            t0 = time.time()
+            proc = _run(["run", "--quick", "--out", str(out), "--executor", spec, "-j", "2", "--no-progress"],
+                        timeout=600)  # fmt: skip
+            seconds = time.time() - t0
+            prefixes = set(cluster.scheduler.task_prefixes)  # what the cluster ran, by function name
     assert proc.returncode == 0, proc.stderr[-3000:]
+    print(f"the run's folder hidden from the cluster's workers: {hide}")
     return out, seconds, proc, prefixes, load
 
 

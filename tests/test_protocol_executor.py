@@ -2,10 +2,19 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from common.errors import ToonfaceError
-from protocol.executor import InlineExecutor, map_ordered, open_executor, parse_executor
+from protocol.executor import (
+    InlineExecutor,
+    describe_executor,
+    map_ordered,
+    open_executor,
+    parse_executor,
+    worker_threads,
+)
 
 
 def _square(x: int) -> int:
@@ -52,6 +61,7 @@ def test_dask_cluster_gives_the_same_stylized_takes_as_local(tmp_path):
     distributed = pytest.importorskip("distributed")
     from curves.formats import write_take
     from protocol.stylize_stage import stylize_job
+    from stylize.database import read_database
     from stylize.synthetic.generator import keyed_take, performance_take
 
     channels = ["browDownLeft", "noseSneerLeft", "headPitch"]
@@ -63,10 +73,12 @@ def test_dask_cluster_gives_the_same_stylized_takes_as_local(tmp_path):
         write_take(t.subset(channels), p)
         db_files.append(str(p))
     take = performance_take("anger", 9100, 3.0).subset(channels)
-    db = (tuple(db_files), ())  # the database files, and the library faces held out of it (none)
+    db = read_database(tuple(db_files))  # read on the driver, as database_source does for [database] files
     jobs = [(take, db, "distance", {"emotion": "anger"}, "t1"),
             (take, db, "distance", {"emotion": "anger", "k": 4}, "t2")]  # fmt: skip
     local = map_ordered(InlineExecutor(), stylize_job, jobs, progress=False)
+    for f in db_files:  # the workers cannot read the files: the jobs carry the database
+        Path(f).unlink()
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, host="127.0.0.1"
     ) as cluster:
@@ -74,7 +86,10 @@ def test_dask_cluster_gives_the_same_stylized_takes_as_local(tmp_path):
         with open_executor(spec) as ex:
             remote = map_ordered(ex, stylize_job, jobs, progress=False)
             workers = ex._client.run(lambda: 1)  # the cluster has its two worker processes
+            threads, said = worker_threads(ex), describe_executor(ex)
     assert len(workers) == 2
+    assert threads == 2 and said == " (2 worker(s), 2 thread(s))"  # render batches; the first line
+    assert worker_threads(InlineExecutor()) is None and describe_executor(InlineExecutor()) == ""
     for (lt, lr), (rt, rr) in zip(local, remote, strict=True):
         assert lt.channels == rt.channels
         for name in lt.channels:

@@ -446,3 +446,73 @@ def test_compare_renders_takes_side_by_side(rendered: dict) -> None:
     v = next(s for s in streams if s["codec_type"] == "video")
     assert (v["width"], v["height"]) == (84, 32)  # two 42x32 clips (4:3, even)
     assert any(s["codec_type"] == "audio" for s in streams)
+
+
+def _child_clips(d: Path, name: str, clips: list[tuple[str, str]], render: dict,
+                 animation: bool = True) -> dict[str, tuple[bytes, list[bytes]]]:  # fmt: skip
+    """Render ``clips`` ((clip_id, take file)) in one child Blender process.
+
+    Returns {clip_id: (MP4 bytes, every frame's RGB pixels)}: the MP4 alone
+    can hide a changed pixel (H.264 may quantize it away), the frames cannot.
+    """
+    from PIL import Image
+
+    from render.child import run_child
+
+    out = d / name
+    out.mkdir()
+    specs = [{"clip_id": cid, "take": str(d / take), "rig": "toonface-head", "out": str(out / f"{cid}.mp4"),
+              "keep_frames": str(out / f"{cid}.frames")} for cid, take in clips]  # fmt: skip
+    results = run_child({"mode": "clips", "render": render, "clips": specs, "animation": animation})
+    assert all(r["ok"] for r in results), [r.get("error") for r in results]
+    got = {}
+    for r in results:
+        cid = r["clip_id"]
+        pngs = sorted((out / f"{cid}.frames").glob("*.png"))
+        frames = [Image.open(f).convert("RGB").tobytes() for f in pngs]
+        assert len(frames) == r["frames"]
+        got[cid] = ((out / f"{cid}.mp4").read_bytes(), frames)
+    return got
+
+
+def test_one_animation_render_gives_the_clips_of_frame_by_frame_rendering(rendered: dict) -> None:
+    """Time stretching for 60 -> 24 fps (ratio 2.5) and a take's own rate (1): the same MP4s and frames."""
+    from render.encode import probe
+    from render.timing import animation_plan
+
+    d = rendered["dir"]
+    render = {"engine": "workbench", "width": SIZE, "height": SIZE, "samples": 8, "fps": 24.0}
+    clips = [("poses", "poses.json"), ("mocap", "mocap12.json")]
+    from curves.formats import read_take
+
+    assert animation_plan(read_take(d / "mocap12.json"), 24.0) is not None  # the animation path is taken
+    fast = _child_clips(d, "anim24", clips, render)
+    slow = _child_clips(d, "still24", clips, render, animation=False)
+    assert fast == slow
+    # 60 -> 25 fps (ratio 2.4) has no exact plan: rendered frame by frame, frames 0, 2.4, 4.8, ...
+    assert animation_plan(read_take(d / "mocap12.json"), 25.0) is None
+    ((mp4, _),) = _child_clips(d, "fps25", clips[1:], {**render, "fps": 25.0}).values()
+    (d / "fps25.mp4").write_bytes(mp4)
+    v = next(s for s in probe(d / "fps25.mp4")["streams"] if s["codec_type"] == "video")
+    assert int(v["nb_read_frames"]) == 5 and v["r_frame_rate"] == "25/1"
+
+
+def test_sheet_frames_from_one_ffmpeg_run_are_those_of_one_run_per_frame(rendered: dict) -> None:
+    import io
+
+    from PIL import Image
+
+    from render.sheet import video_frames
+
+    mp4 = rendered["out"] / "poses.mp4"
+    got = video_frames(mp4, [8, 0, 3, 3], width=40)
+    assert sorted(got) == [0, 3, 8]
+    for i, im in got.items():  # the command the sheet ran once per thumbnail before
+        one = subprocess.run(["ffmpeg", "-nostdin", "-v", "error", "-i", str(mp4), "-vf",
+                              f"select=eq(n\\,{i}),scale=40:-2", "-frames:v", "1", "-f", "image2pipe",
+                              "-vcodec", "png", "-"], capture_output=True, check=True).stdout  # fmt: skip
+        assert np.array_equal(np.asarray(im), np.asarray(Image.open(io.BytesIO(one)).convert("RGB")))
+    full = video_frames(mp4, list(range(len(POSES))))
+    assert len(full) == len(POSES) and full[0].size == (SIZE, SIZE)
+    with pytest.raises(Exception, match="cannot read frames"):
+        video_frames(mp4, [len(POSES) + 5])
