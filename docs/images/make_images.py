@@ -55,8 +55,8 @@ def pose_take() -> Take:
 
 
 def main() -> int:
-    from stylize.synthetic import load_database  # the embedded hand-keyed examples
     from stylize.pipeline import stylize
+    from stylize.synthetic import load_database  # the embedded hand-keyed examples
 
     with tempfile.TemporaryDirectory() as tmp:
         t = Path(tmp)
