@@ -26,10 +26,11 @@ from pathlib import Path
 
 from common.cli import Parser, default_jobs, subcommands
 from common.errors import ToonfaceError
+from protocol.codehash import EdgeCache
 from protocol.config import apply_quick, init_config, load_config
 from protocol.executor import describe_executor, open_executor, parse_executor
 from protocol.pipeline import STAGE_NAMES, preflight, stages
-from protocol.runner import RunContext, claim_out_dir, run_stages
+from protocol.runner import RunContext, claim_out_dir, holds_run_of, run_stages
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -85,8 +86,13 @@ def run(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         executor_spec=args.executor,
     )
+    # the code identities' parse cache lives in the run folder, read before the checks only if the
+    # folder is already this protocol's run (nothing is written anywhere before the checks pass)
+    cache_file = ctx.out / ".code-edges.json"
+    ctx.edge_cache = EdgeCache(cache_file if holds_run_of(ctx.out, config.name) else None)
     preflight(ctx)
     claim_out_dir(ctx.out, config.name)
+    ctx.edge_cache.path = cache_file
     how = "the cores this process may use" if args.jobs is None else "given"
     with open_executor(args.executor, jobs) as executor:
         # the run's first line: what runs where, and the -j chosen

@@ -5,7 +5,7 @@ from __future__ import annotations
 from protocol.analysis_stage import analysis_inputs, run_analysis
 from protocol.render_stage import render_inputs, run_render
 from protocol.report import report_inputs, run_report
-from protocol.runner import RunContext, Stage
+from protocol.runner import RunContext, Stage, is_current
 from protocol.study_stage import run_study, study_inputs
 from protocol.stylize_stage import preflight as stylize_preflight
 from protocol.stylize_stage import run_stylize, stylize_inputs
@@ -28,7 +28,7 @@ def preflight(ctx: RunContext) -> None:
     """Every check that needs no work: files exist, channels match, audio files are there."""
     from common.errors import ToonfaceError
 
-    stylize_preflight(ctx)
+    stylize_preflight(ctx, channels=not is_current(ctx, stages()[0]))  # checked when its inputs were
     rig = ctx.config.render.rig
     if rig != "toonface-head" and not ctx.resolve(rig).is_file():
         raise ToonfaceError(f"[render] rig: {rig} not found", path=ctx.config_path)

@@ -25,7 +25,7 @@ from typing import Any
 
 from common.atomic import atomic_write
 from common.errors import ToonfaceError
-from protocol.codehash import code_sha256
+from protocol.codehash import EdgeCache, code_sha256
 from protocol.hashing import outputs_intact, outputs_manifest, value_sha256
 
 STAGE_SCHEMA = "toonface.stage/1"
@@ -46,6 +46,7 @@ class RunContext:
     jobs: int = 1
     quick: bool = False
     progress: bool = True
+    edge_cache: EdgeCache | None = None  # the code identities' parse cache (in the run folder)
     log: Callable[[str], None] = field(default=lambda msg: print(msg, file=sys.stderr, flush=True))
 
     def stage_dir(self, name: str) -> Path:
@@ -89,6 +90,15 @@ def stage_output_hash(ctx: RunContext, name: str) -> str:
     return value_sha256(m.get("outputs", {}))
 
 
+def holds_run_of(out: Path, protocol_name: str) -> bool:
+    """Whether ``out`` already holds a run of this protocol (read only: nothing is written)."""
+    try:
+        data = json.loads((out / "protocol.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(data, dict) and data.get("protocol") == protocol_name
+
+
 def claim_out_dir(out: Path, protocol_name: str) -> None:
     """Refuse a folder that holds another protocol's run (or other files); mark it as ours."""
     marker = out / "protocol.json"
@@ -119,11 +129,17 @@ def claim_out_dir(out: Path, protocol_name: str) -> None:
         fh.write("\n")
 
 
-def _stage_inputs(ctx: RunContext, stage: Stage) -> dict[str, Any]:
-    return {
-        "inputs": dict(stage.inputs(ctx)),
-        "code": code_sha256((stage.run.__module__, __name__)),
-    }
+def stage_inputs(ctx: RunContext, stage: Stage) -> dict[str, Any]:
+    """What a stage reads (``stage.inputs``) and its code identity: a change of either reruns it."""
+    code = code_sha256((stage.run.__module__, __name__), edge_cache=ctx.edge_cache)
+    if ctx.edge_cache is not None:
+        ctx.edge_cache.save()
+    return {"inputs": dict(stage.inputs(ctx)), "code": code}
+
+
+def is_current(ctx: RunContext, stage: Stage) -> bool:
+    """Whether the stage's finished folder is intact and was made from exactly today's inputs."""
+    return _is_current(ctx, stage, stage_inputs(ctx, stage))
 
 
 def _is_current(ctx: RunContext, stage: Stage, inputs: Mapping[str, Any]) -> bool:
@@ -158,7 +174,7 @@ def run_stages(ctx: RunContext, stages: Sequence[Stage], from_stage: str | None 
     forced = names.index(from_stage) if from_stage else len(names)
     status: dict[str, str] = {}
     for i, stage in enumerate(stages):
-        inputs = _stage_inputs(ctx, stage)
+        inputs = stage_inputs(ctx, stage)
         if i < forced and _is_current(ctx, stage, inputs):
             ctx.log(f"protocol: {stage.name}: inputs unchanged, skipped")
             status[stage.name] = "skipped"

@@ -173,8 +173,15 @@ def check_channels(ctx: RunContext, mocap: Mapping[tuple[str, int], Take]) -> No
             )
 
 
-def preflight(ctx: RunContext) -> None:
-    """Checks before any work: takes and database exist, channels match."""
+def preflight(ctx: RunContext, channels: bool = True) -> None:
+    """Checks before any work: takes and database exist, channels match.
+
+    The channel check reads every mocap take (the generated ones cost
+    seconds); it is a function of the stage's inputs, so the pipeline passes
+    ``channels=False`` when the finished stylize stage was made from exactly
+    today's inputs: it passed then (an unchanged re-run,
+    ``tests/test_protocol_e2e.py``).
+    """
     c = ctx.config
     for s in [*c.mocap, *c.artist]:
         if s.file is not None and not ctx.resolve(s.file).is_file():
@@ -198,7 +205,8 @@ def preflight(ctx: RunContext) -> None:
                 f"{c.study.examples} {method} results of each emotion to polish",
                 path=ctx.config_path,
             )
-    check_channels(ctx, load_mocap(ctx))
+    if channels:
+        check_channels(ctx, load_mocap(ctx))
 
 
 # -- the stage -----------------------------------------------------------------------

@@ -70,3 +70,39 @@ def test_the_floors_import_only_downwards_and_in_no_circle():
 
     for p in PROJECT_PACKAGES:
         assert cycle_from(p, p, (p,)) is None
+
+
+def test_the_edge_cache_parses_a_file_once_across_runs_and_again_when_it_changes(tmp_path, monkeypatch):
+    import protocol.codehash as C
+
+    root = tmp_path / "tree"
+    for pkg in PROJECT_PACKAGES:
+        shutil.copytree(project_root() / pkg, root / pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    parsed: list[str] = []
+    real = C._parse_edges
+
+    def counting(data, filename, package):
+        parsed.append(filename)
+        return real(data, filename, package)
+
+    monkeypatch.setattr(C, "_parse_edges", counting)
+    cache_file = tmp_path / "edges.json"
+    first = C.EdgeCache(cache_file)
+    want = code_sha256(["protocol.render_stage"], root, edge_cache=first)
+    first.save()
+    n = len(parsed)
+    assert n == len(reachable_modules(["protocol.render_stage"], root, edge_cache=first)) > 20
+    assert cache_file.is_file()
+    # another process (a new cache read from the file): the same identity, nothing parsed
+    assert code_sha256(["protocol.render_stage"], root, edge_cache=C.EdgeCache(cache_file)) == want
+    assert len(parsed) == n
+    # an edited module is parsed again (its bytes changed), and its new import is followed
+    model = root / "curves" / "model.py"
+    model.write_text(model.read_text(encoding="utf-8") + "\nimport common.cli\n", encoding="utf-8")
+    again = C.EdgeCache(cache_file)
+    assert code_sha256(["protocol.render_stage"], root, edge_cache=again) != want
+    assert parsed[n:] == [str(model)]
+    assert "common.cli" in reachable_modules(["protocol.render_stage"], root, edge_cache=again)
+    # a damaged cache file is only a cache: it is ignored
+    cache_file.write_text("{not json", encoding="utf-8")
+    assert code_sha256(["protocol.render_stage"], root, edge_cache=C.EdgeCache(cache_file)) != want
