@@ -34,12 +34,12 @@ sys.path.insert(0, str(REPO))
 
 from curves.formats import read_take  # noqa: E402
 from curves.model import Database  # noqa: E402
-from stylize.synthetic import load_database  # noqa: E402
 from stylize.matchers import distance, hmm, sax  # noqa: E402
 from stylize.motion import motion_curve  # noqa: E402
 from stylize.pipeline import stylize  # noqa: E402
 from stylize.queries import make_queries  # noqa: E402
 from stylize.segmentation import segment_dictionary  # noqa: E402
+from stylize.synthetic import load_database  # noqa: E402
 from tests.naive import sax as naive_sax  # noqa: E402
 from tests.naive import sse as naive_sse  # noqa: E402
 from tests.naive import viterbi as naive_viterbi  # noqa: E402

@@ -1,7 +1,9 @@
-"""``toonface library build|info``: a library of hand-keyed facial curves from Lottie faces.
+"""``toonface library build|info``: a library of hand-keyed facial curves from Lottie faces or Flare.
 
-``build LOTTIE... [--mapping MAPPING.toml] --out LIBRARY.json`` turns each
-Lottie face into one example take (:func:`curves.library.build_library`),
+``build FILE... [--mapping MAPPING.toml] --out LIBRARY.json`` turns each
+Lottie face (or, with a Flare mapping such as
+``curves/mappings/flare-arkit.toml``, each animation of each Flare ``.flr``
+character) into one example take (:func:`curves.library.build_library`),
 writes them as one library file (:func:`curves.library.write_library`) and
 prints the library's statistics (``--stats STATS.json`` also saves them).
 ``info LIBRARY.json`` prints the statistics of a library file.
@@ -50,7 +52,7 @@ def _build(args: argparse.Namespace) -> int:
         raise ToonfaceError("--stats and --out name the same file", path=out)
     mapping = load_mapping(args.mapping) if args.mapping else load_mapping()
     lib = build_library(
-        args.lottie, mapping, allow_unmatched=args.allow_unmatched, skip_unkeyed=args.skip_unkeyed
+        args.files, mapping, allow_unmatched=args.allow_unmatched, skip_unkeyed=args.skip_unkeyed
     )
     header = {
         "mapping": mapping.name,
@@ -66,7 +68,8 @@ def _build(args: argparse.Namespace) -> int:
             rules = {str(i): n for i, n in lib.rule_files.items()}
             json.dump({"library": str(out), **header, "files_per_rule": rules, **stats}, fh, indent=1)
             fh.write("\n")
-    print(f"{len(args.lottie)} Lottie files -> {out}: {len(lib.takes)} takes")
+    kind = "Flare" if mapping.source == "flare" else "Lottie"
+    print(f"{len(args.files)} {kind} files -> {out}: {len(lib.takes)} takes")
     for what, files in (("no mapped channel", lib.skipped), ("no keyed property", lib.unkeyed)):
         if files:
             print(f"left out ({what}): {', '.join(Path(p).name for p in files)}")
@@ -88,11 +91,14 @@ def _info(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     parser = Parser(
-        prog="toonface library", description="libraries of hand-keyed facial curves from Lottie faces"
+        prog="toonface library",
+        description="libraries of hand-keyed facial curves from Lottie faces or Flare characters",
     )
     sub = subcommands(parser)
-    b = sub.add_parser("build", help="build a library file from Lottie faces")
-    b.add_argument("lottie", nargs="+", help="Lottie JSON files, one example take each")
+    b = sub.add_parser("build", help="build a library file from Lottie faces or Flare characters")
+    b.add_argument("files", nargs="+", metavar="FILE",
+                   help="Lottie JSON files (one example take each), or Flare .flr files with a Flare "
+                        "mapping (one take per animation)")  # fmt: skip
     b.add_argument("--mapping", help="mapping TOML (default: curves/mappings/noto-arkit.toml)")
     b.add_argument("--out", required=True, help="library JSON to write")
     b.add_argument("--stats", help="also write the statistics as JSON here")

@@ -27,7 +27,8 @@ frames (snapped to whole frames within 1e-6); a key repeated at the same
 frame with the same value (Teddy has 9, 2e-16 s apart) is merged.  Colors,
 vertex lists, draw order, triggers and strings are not scalar curves: they
 are skipped and counted in ``meta["flare"]["skipped"]``;
-``meta["flare"]["components"]`` gives each channel's component index.  JSON
+``meta["flare"]["components"]`` gives each channel's component index and
+``meta["flare"]["nodes"]`` every component's name (index 1 first).  JSON
 exports are not read (the shared files are all binary): a JSON file is an
 error saying so.
 
@@ -73,7 +74,7 @@ from common.errors import ToonfaceError
 from curves.formats._files import read_input_bytes
 from curves.model import Curve, Key, Take
 
-__all__ = ["CREDIT", "MAX_VERSION", "read_flare"]
+__all__ = ["CREDIT", "MAX_VERSION", "UnkeyedAnimation", "read_flare"]
 
 CREDIT = (
     "Flare character files from 2d-inc/Flare-Flutter and 2d-inc/developer_quest, MIT, "
@@ -94,6 +95,10 @@ OTHER = {7: "drawOrder", 9: "vertices", 11: "trigger", 14: "stringValue", 19: "p
          20: "fillColor", 21: "fillGradient", 22: "fillRadial", 23: "strokeColor", 24: "strokeGradient",
          25: "strokeRadial", 36: "color"}  # fmt: skip
 INTERP = {0: "constant", 1: "linear", 2: "bezier"}
+
+
+class UnkeyedAnimation(ToonfaceError):
+    """An animation that keys no scalar property (only colors, vertices, draw order, ...)."""
 
 
 class _Cursor:
@@ -370,7 +375,7 @@ def read_flare(path: str | Path, animation: int | str | None = None, credit: str
             components[label] = comp
     if not curves:
         what = f" (only {', '.join(sorted(stats['skipped']))})" if stats["skipped"] else ""
-        raise ToonfaceError(f"{where} keys no scalar property{what}", path=path)
+        raise UnkeyedAnimation(f"{where} keys no scalar property{what}", path=path)
     meta: dict[str, Any] = {
         "source": str(path),
         "file": path.name,
@@ -382,7 +387,7 @@ def read_flare(path: str | Path, animation: int | str | None = None, credit: str
         "animations": names,
         "duration_s": duration,
         "loop": looping,
-        "flare": {**stats, "components": components},
+        "flare": {**stats, "components": components, "nodes": comp_names[1:]},
     }
     if credit:
         meta["credit"] = credit

@@ -11,6 +11,13 @@ one file and :func:`read_library` loads it as a :class:`~curves.model.Database`
 maps the Noto Emoji Animation faces onto ARKit channels; the library built
 from all 106 faces ships as ``curves/mappings/noto-arkit-library.json``
 (:data:`DEFAULT_LIBRARY`, :func:`load_default_library`).
+
+A second artist's library comes from Flare characters: with a Flare mapping
+(``source = "flare"``; the shipped ``curves/mappings/flare-arkit.toml``,
+:data:`FLARE_MAPPING`) ``build_library`` reads ``.flr`` files and makes one
+take per animation (:mod:`.flare_build`); the library of Teddy and Filip
+ships as ``curves/mappings/flare-arkit-library.json`` (:data:`FLARE_LIBRARY`,
+:func:`load_flare_library`).
 """
 
 from __future__ import annotations
@@ -26,6 +33,8 @@ from curves.model import Database
 __all__ = [
     "DEFAULT_LIBRARY",
     "DEFAULT_MAPPING",
+    "FLARE_LIBRARY",
+    "FLARE_MAPPING",
     "Library",
     "Mapping",
     "Rule",
@@ -35,6 +44,7 @@ __all__ = [
     "is_library",
     "library_stats",
     "load_default_library",
+    "load_flare_library",
     "load_mapping",
     "map_curve",
     "read_library",
@@ -42,8 +52,16 @@ __all__ = [
 ]
 
 DEFAULT_LIBRARY = Path(__file__).resolve().parents[1] / "mappings" / "noto-arkit-library.json"
+FLARE_MAPPING = DEFAULT_LIBRARY.parent / "flare-arkit.toml"
+FLARE_LIBRARY = DEFAULT_LIBRARY.parent / "flare-arkit-library.json"
 
 
 def load_default_library() -> Database:
     """The shipped library: the 106 Noto faces under the default mapping."""
     return read_library(DEFAULT_LIBRARY)
+
+
+def load_flare_library() -> Database:
+    """The shipped Flare library: Teddy's and Filip's animations under ``flare-arkit.toml``
+    (``tests/test_library_flare.py``, ``test_shipped_flare_library_is_the_build``)."""
+    return read_library(FLARE_LIBRARY)

@@ -83,7 +83,10 @@ def map_curve(curve: Curve, name: str, rule: Rule, lo: float, hi: float) -> tupl
     Raises ValueError when ``relative = "ratio"`` and the rest value is 0.
     """
     vals = curve.values
-    rest = {"first": vals[0], "min": vals.min(), "max": vals.max()}[rule.rest]
+    if isinstance(rule.rest, str):
+        rest = {"first": vals[0], "min": vals.min(), "max": vals.max()}[rule.rest]
+    else:
+        rest = rule.rest  # the rig's own rest value
     a, b = 1.0, 0.0
     if rule.relative == "difference":
         b = -float(rest)
@@ -320,17 +323,34 @@ def build_library(
     """One example take per Lottie file in ``paths`` (files giving no channel are listed in ``skipped``;
     with ``skip_unkeyed`` files without any keyed property are listed in ``unkeyed`` instead of raising).
 
+    With a Flare mapping (``source = "flare"``) ``paths`` are ``.flr`` files and every animation is
+    one take (:func:`curves.library.flare_build.build_flare_takes`; an animation giving no channel
+    is listed in ``skipped`` as ``Stem/animation``).
+
     Raises :class:`ToonfaceError` for the bad inputs of the module docstring
     (``tests/test_library_errors.py`` checks each); the default mapping builds
     on the real faces (``tests/test_library.py``, ``test_default_mapping_builds_on_the_noto_faces``).
     """
+    flare = mapping.source == "flare"
     if not paths:
-        raise ToonfaceError("no Lottie files to build a library from")
+        raise ToonfaceError(f"no {'Flare' if flare else 'Lottie'} files to build a library from")
     matched: set[int] = set()
     takes: list[Take] = []
     skipped: list[str] = []
     unkeyed: list[str] = []
-    for p in paths:
+    applied: set[int] = set()  # Flare: the rules whose files glob matches some input file
+    for p in paths if flare else ():
+        from curves.library.flare_build import applies, build_flare_takes
+
+        made, none = build_flare_takes(p, mapping, matched=matched)
+        takes += made
+        skipped += none
+        applied |= {r.index for r in mapping.rules if applies(r, Path(p))}
+    for p in () if flare else paths:
+        if Path(p).suffix.lower() == ".flr":
+            raise ToonfaceError(f"a Flare file, and mapping {mapping.path.name} is a Lottie mapping: give a "
+                                'Flare mapping (source = "flare"), e.g. --mapping '
+                                "curves/mappings/flare-arkit.toml", path=p)  # fmt: skip
         try:
             tk = build_take(p, mapping, matched=matched)
         except UnkeyedError:
@@ -344,11 +364,15 @@ def build_library(
             skipped.append(str(p))
     if not allow_unmatched and mapping.unmatched == "error":
         for rule in mapping.rules:
+            if flare and (rule.layer_match is None or rule.index not in applied):
+                continue  # an exact node is checked in each file; a rule for other characters
             if rule.index not in matched:
                 pattern = rule.layer_match.pattern if rule.layer_match else ""
+                what = "layer_match {!r} matches no layer"
+                if flare:
+                    what = "node_match {!r} matches no keyed node"
                 raise ToonfaceError(
-                    f"{rule.label}: layer_match {pattern!r} matches no layer in the {len(paths)} files",
-                    path=mapping.path,
+                    f"{rule.label}: {what.format(pattern)} in the {len(paths)} files", path=mapping.path
                 )
     if not takes:
         raise ToonfaceError(f"no channel of the mapping is keyed in any of the {len(paths)} files",

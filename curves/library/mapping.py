@@ -1,4 +1,4 @@
-"""Mapping files: which Lottie feature drives which rig channel, and how.
+"""Mapping files: which Lottie (or Flare) feature drives which rig channel, and how.
 
 A mapping is a TOML file (the default, ``curves/mappings/noto-arkit.toml``,
 documents every choice in its comments)::
@@ -42,14 +42,35 @@ sets that channel (within a rule, the matching layers are tried in file
 order).  Features (units in :mod:`curves.library.features`): ``path.height``,
 ``path.width``, ``path.cx``, ``path.cy``, ``path.lift`` of a shape path, and
 ``position.x``, ``position.y``, ``rotation``, ``scale.x``, ``scale.y``,
-``opacity`` of the layer's transform.
+``opacity`` of the layer's transform.  ``rest`` may also be a number: the
+rig's rest value of the feature (``relative`` then measures from it).
+
+Flare mappings
+    ``[mapping] source = "flare"`` makes a mapping of Flare ``.flr``
+    characters (``curves/mappings/flare-arkit.toml``).  Its rules name a
+    *node* (a Flare component) instead of a layer: ``node = "eyelid_top_left"``
+    (exact; the file must have a component of that name and some animation
+    of the file must key the rule's channel ``node.feature``) or
+    ``node_match = "eye_left(#\\d+)?"`` (a regex, full match on the channel's
+    node label of :func:`curves.formats.flare.read_flare`, any case); the
+    feature is a Flare property name (:data:`FLARE_FEATURES`: ``posX``,
+    ``posY``, ``rotation`` in radians, ``scaleX``, ``scaleY``, ``opacity``,
+    ``activeChild``, ...); ``files = "Teddy"`` (a glob on the file stem)
+    limits a rule to some characters, whose rigs differ.  ``relative``,
+    ``rest`` (best a number: the rig's setup value), ``scale``, ``offset``,
+    ``invert`` and ``clamp`` work as for Lottie; ``pick``, ``pool``, ``path``,
+    ``when`` and ``exclude`` are Lottie's only.  Every animation of a file is
+    one example take; ``[emotions]`` lists them as ``"Stem/animation"``.
 
 Guarantees
     :func:`load_mapping` returns a checked :class:`Mapping` or raises
     :class:`~common.errors.ToonfaceError` naming the mapping file, the rule
     and the problem: an unknown channel, key, feature or choice, a bad regex,
     a stem under two emotions (``tests/test_library_errors.py``,
-    ``test_bad_mapping_is_one_line_naming_the_file``).
+    ``test_bad_mapping_is_one_line_naming_the_file``), and for a Flare
+    mapping a Lottie-only key, a feature that is not a Flare property, both or
+    neither of node and node_match, an unknown source
+    (``tests/test_library_flare.py``, ``test_bad_flare_mapping_is_one_line_naming_the_file``).
 """
 
 from __future__ import annotations
@@ -63,11 +84,16 @@ from typing import Any
 
 from common.errors import ToonfaceError
 from curves.arkit import ARKIT_SHAPES, LIVELINK_ROTATIONS
+from curves.formats.flare import HELD as FLARE_HELD
+from curves.formats.flare import INTEGER as FLARE_INTEGER
+from curves.formats.flare import NUMERIC as FLARE_NUMERIC
 
 __all__ = [
     "DEFAULT_MAPPING",
     "FEATURES",
+    "FLARE_FEATURES",
     "PATH_FEATURES",
+    "SOURCES",
     "TRANSFORM_FEATURES",
     "Mapping",
     "Rule",
@@ -86,11 +112,16 @@ TRANSFORM_FEATURES: dict[str, str] = {  # feature -> curve name of curves.format
     "opacity": "transform/opacity",
 }
 FEATURES: tuple[str, ...] = (*PATH_FEATURES, *TRANSFORM_FEATURES)
+FLARE_FEATURES: tuple[str, ...] = (*FLARE_NUMERIC.values(), *FLARE_INTEGER.values(),
+                                   *(name for name, _ in FLARE_HELD.values()))  # fmt: skip
+SOURCES = ("lottie", "flare")
 PICKS = ("first", "largest", "viewer_left", "viewer_right")
 RELATIVE = ("none", "difference", "ratio")
 RESTS = ("first", "min", "max")
 RULE_KEYS = {"channel", "layer", "layer_match", "exclude", "feature", "path", "pick", "pool", "relative",
              "rest", "scale", "offset", "invert", "clamp", "when", "note"}  # fmt: skip
+FLARE_RULE_KEYS = {"channel", "node", "node_match", "files", "feature", "relative", "rest", "scale",
+                   "offset", "invert", "clamp", "note"}  # fmt: skip
 WHEN = re.compile(r"\s*(path\.\w+)\s*(<=|>=|<|>)\s*([-+]?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)\s*")
 ROTATION_RANGE = (-math.pi / 2, math.pi / 2)  # radians, a quarter turn each way
 
@@ -116,12 +147,13 @@ class Rule:
     pick: str = "first"
     pool: bool = False
     relative: str = "none"
-    rest: str = "first"
+    rest: str | float = "first"
     scale: float = 1.0
     offset: float = 0.0
     invert: bool = False
     clamp: bool = True
     when: tuple[str, str, float] | None = None
+    files: str | None = None  # Flare: a glob on the file stem the rule applies to
 
     def passes(self, rest_values: dict[str, float]) -> bool:
         """Whether the ``when`` condition holds for a source whose features at rest are ``rest_values``."""
@@ -158,6 +190,7 @@ class Mapping:
     credit: str = ""
     license: str = ""
     unmatched: str = "error"
+    source: str = "lottie"  # or "flare"
 
     @property
     def channels(self) -> list[str]:
@@ -196,18 +229,56 @@ def _flag(path: Path, where: str, what: str, x: Any) -> bool:
     return x
 
 
-def _rule(path: Path, i: int, raw: Any, ranges: dict[str, tuple[float, float]]) -> Rule:
+def _rest(path: Path, where: str, x: Any) -> str | float:
+    if isinstance(x, (int, float)) and not isinstance(x, bool):
+        return _number(path, where, "rest", x)
+    return _choice(path, where, "rest (or a number)", x, RESTS)
+
+
+def _flare_rule(path: Path, i: int, raw: dict, channel: str, where: str) -> Rule:
+    feature = _choice(path, where, "feature (a Flare property)", raw.get("feature"), FLARE_FEATURES)
+    if ("node" in raw) == ("node_match" in raw):
+        raise _err(path, f"{where}: give exactly one of node (a name) and node_match (a regex)")
+    node = raw.get("node")
+    if node is not None and (not isinstance(node, str) or not node.strip()):
+        raise _err(path, f"{where}: node must be a non-empty string")
+    files = raw.get("files")
+    if files is not None and (not isinstance(files, str) or not files):
+        raise _err(path, f"{where}: files must be a non-empty glob on the file stem")
+    return Rule(
+        index=i,
+        channel=channel,
+        feature=feature,
+        layer=node,
+        layer_match=_regex(path, where, "node_match", raw["node_match"]) if "node_match" in raw else None,
+        relative=_choice(path, where, "relative", raw.get("relative", "none"), RELATIVE),
+        rest=_rest(path, where, raw.get("rest", "first")),
+        scale=_number(path, where, "scale", raw.get("scale", 1.0)),
+        offset=_number(path, where, "offset", raw.get("offset", 0.0)),
+        invert=_flag(path, where, "invert", raw.get("invert", False)),
+        clamp=_flag(path, where, "clamp", raw.get("clamp", True)),
+        files=files,
+    )
+
+
+def _rule(
+    path: Path, i: int, raw: Any, ranges: dict[str, tuple[float, float]], source: str = "lottie"
+) -> Rule:
     where = f"rule {i}"
     if not isinstance(raw, dict):
         raise _err(path, f"{where}: must be a table ([[rule]])")
-    unknown = sorted(set(raw) - RULE_KEYS)
+    known = FLARE_RULE_KEYS if source == "flare" else RULE_KEYS
+    unknown = sorted(set(raw) - known)
     if unknown:
-        raise _err(path, f"{where}: unknown key {unknown[0]!r} (known: {', '.join(sorted(RULE_KEYS))})")
+        raise _err(path, f"{where}: unknown key {unknown[0]!r} for a {source} mapping "
+                         f"(known: {', '.join(sorted(known))})")  # fmt: skip
     channel = raw.get("channel")
     if not isinstance(channel, str) or channel not in ranges:
         raise _err(path, f"{where}: channel {channel!r} is neither an ARKit channel (curves/arkit.py) "
                          "nor declared under [channels]")  # fmt: skip
     where = f"rule {i} ({channel})"
+    if source == "flare":
+        return _flare_rule(path, i, raw, channel, where)
     feature = _choice(path, where, "feature", raw.get("feature"), FEATURES)
     if ("layer" in raw) == ("layer_match" in raw):
         raise _err(path, f"{where}: give exactly one of layer (a name) and layer_match (a regex)")
@@ -241,7 +312,7 @@ def _rule(path: Path, i: int, raw: Any, ranges: dict[str, tuple[float, float]]) 
         pick=pick,
         pool=_flag(path, where, "pool", raw.get("pool", False)),
         relative=_choice(path, where, "relative", raw.get("relative", "none"), RELATIVE),
-        rest=_choice(path, where, "rest", raw.get("rest", "first"), RESTS),
+        rest=_rest(path, where, raw.get("rest", "first")),
         scale=_number(path, where, "scale", raw.get("scale", 1.0)),
         offset=_number(path, where, "offset", raw.get("offset", 0.0)),
         invert=_flag(path, where, "invert", raw.get("invert", False)),
@@ -299,16 +370,18 @@ def load_mapping(path: str | Path = DEFAULT_MAPPING) -> Mapping:
     head = doc.get("mapping", {})
     if not isinstance(head, dict):
         raise _err(path, "[mapping] must be a table")
-    unknown = sorted(set(head) - {"name", "credit", "license", "unmatched", "description"})
+    unknown = sorted(set(head) - {"name", "credit", "license", "unmatched", "description", "source"})
     if unknown:
-        raise _err(path, f"[mapping]: unknown key {unknown[0]!r} (known: name, credit, license, unmatched)")
+        raise _err(path, f"[mapping]: unknown key {unknown[0]!r} "
+                         "(known: name, credit, license, unmatched, source)")  # fmt: skip
     unmatched = _choice(path, "[mapping]", "unmatched", head.get("unmatched", "error"), ("error", "ignore"))
+    source = _choice(path, "[mapping]", "source", head.get("source", "lottie"), SOURCES)
     ranges = channel_ranges()
     ranges.update(_declared(path, doc.get("channels", {})))
     raw_rules = doc.get("rule", [])
     if not isinstance(raw_rules, list) or not raw_rules:
         raise _err(path, "has no [[rule]]: nothing would be mapped")
-    rules = tuple(_rule(path, i, r, ranges) for i, r in enumerate(raw_rules, 1))
+    rules = tuple(_rule(path, i, r, ranges, source) for i, r in enumerate(raw_rules, 1))
     used = {r.channel for r in rules}
     return Mapping(
         path=path,
@@ -319,4 +392,5 @@ def load_mapping(path: str | Path = DEFAULT_MAPPING) -> Mapping:
         credit=str(head.get("credit", "")),
         license=str(head.get("license", "")),
         unmatched=unmatched,
+        source=source,
     )
