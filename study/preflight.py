@@ -22,6 +22,7 @@ import hashlib
 import json
 import os
 import subprocess
+import time
 from collections.abc import Iterable
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -53,6 +54,11 @@ def check_display(screen: int = 0) -> tuple[int, int]:
     x11.XDisplayWidth.argtypes = x11.XDisplayHeight.argtypes = [ctypes.c_void_p, ctypes.c_int]
     x11.XQueryExtension.argtypes = [ctypes.c_void_p, ctypes.c_char_p] + [ctypes.POINTER(ctypes.c_int)] * 3
     dpy = x11.XOpenDisplay(None)
+    for pause in (0.25, 0.5, 1.0):  # a busy X server may refuse a connection for a moment
+        if dpy:
+            break
+        time.sleep(pause)
+        dpy = x11.XOpenDisplay(None)
     if not dpy:
         raise ToonfaceError(
             f"cannot open display {name!r}: no X server there, or this user may not use it "
