@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import json
 import math
 import os
 import sys
@@ -128,29 +129,42 @@ def measure_both(out: Take, libs: dict[str, list[Take]], feats: dict) -> dict[st
     return res
 
 
-def stylize_rows(mocap: Take, libs: dict[str, list[Take]], methods: list[str], blender: bool) -> list[dict]:
-    """Rows of table 2: the take stylized against each library, and the baselines at its keys."""
+def stylize_rows(
+    mocap: Take,
+    libs: dict[str, list[Take]],
+    methods: list[str],
+    blender: bool,
+    params: dict | None = None,
+    repeat: int = 1,
+) -> list[dict]:
+    """Rows of table 2: the take stylized against each library (with ``params``, the matchers' and
+    bridge's), and the baselines at its keys; CPU s the best of ``repeat`` calls."""
     from curves.model import Database
 
+    params = params or {}
     feats = {k: style_features(v) for k, v in libs.items()}
     rows = []
     for db_name, takes in libs.items():
         db = Database(takes)
         for m in methods:
-            t0 = time.process_time()
-            out, rep = stylize(mocap, db, m)
-            cpu = time.process_time() - t0
+            cpu = math.inf
+            for _ in range(repeat):
+                t0 = time.process_time()
+                out, rep = stylize(mocap, db, m, **params)
+                cpu = min(cpu, time.process_time() - t0)
             keys = rep.total.keys_out
             rows.append({"db": db_name, "group": m, "method": m, "keys": keys, "rms": rep.total.rms,
-                         "cpu": cpu, **measure_both(out, libs, feats)})  # fmt: skip
-            br, brep = bridge_at_keys(mocap, db, keys, {})
+                         "max": rep.total.max_dev, "cpu": cpu, **measure_both(out, libs, feats)})  # fmt: skip
+            br, brep = bridge_at_keys(mocap, db, keys, params)
             rows.append({"db": db_name, "group": m, "method": "bridge", "keys": brep.total.keys_out,
-                         "rms": brep.total.rms, "cpu": None, **measure_both(br, libs, feats)})  # fmt: skip
+                         "rms": brep.total.rms, "max": brep.total.max_dev, "cpu": None,
+                         **measure_both(br, libs, feats)})  # fmt: skip
             if blender:
                 counts = {n: f.keys_out for n, f in rep.channels.items()}
                 dec, drep = stylize(mocap, db, "decimate", keys=counts)
                 rows.append({"db": db_name, "group": m, "method": "decimate",
-                             "keys": drep.total.keys_out, "rms": drep.total.rms, "cpu": None,
+                             "keys": drep.total.keys_out, "rms": drep.total.rms,
+                             "max": drep.total.max_dev, "cpu": None,
                              **measure_both(dec, libs, feats)})  # fmt: skip
     return rows
 
@@ -158,12 +172,12 @@ def stylize_rows(mocap: Take, libs: dict[str, list[Take]], methods: list[str], b
 def print_stylize_table(rows: list[dict]) -> None:
     print("\n## The real take stylized against each library, and the baselines at the same keys\n")
     print("Style distance to each library on every channel of the take (on the library's channels only).\n")
-    print("| database | keys of | method | keys | RMS | to Noto | to Flare | CPU s |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| database | keys of | method | keys | RMS | max dev | to Noto | to Flare | CPU s |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         cpu = "-" if r["cpu"] is None else f"{r['cpu']:.2f}"
         to = [f"{r[k][0]:.3f} ({r[k][1]:.3f})" for k in ("Noto", "Flare")]
-        head = f"| {r['db']} | {r['group']} | {r['method']} | {r['keys']} | {r['rms']:.4f}"
+        head = f"| {r['db']} | {r['group']} | {r['method']} | {r['keys']} | {r['rms']:.4f} | {r['max']:.3f}"
         print(f"{head} | {to[0]} | {to[1]} | {cpu} |")
     print()
     for g in sorted({r["group"] for r in rows}):
@@ -400,8 +414,17 @@ def main() -> None:
     ap.add_argument("--skip-blender", action="store_true", help="no Decimate baseline")
     ap.add_argument("--investigate", action="store_true", help="section 3 (issue 13's goal)")
     ap.add_argument("--plot", type=Path, help="write the figure here (PNG)")
+    ap.add_argument(
+        "--params",
+        type=json.loads,
+        default={},
+        help="stylize parameters (JSON) for the matchers and bridge, e.g. '{\"hold_tolerance\": null}'",
+    )
+    ap.add_argument("--repeat", type=int, default=1, help="CPU s: best of this many calls")
     args = ap.parse_args()
     print(f"# two artists ({os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at start)")
+    if args.params:
+        print(f"- stylize parameters: {json.dumps(args.params)}")
     mocap = read_take(TAKE)
     libs = libraries()
     for name, takes in libs.items():
@@ -409,7 +432,7 @@ def main() -> None:
         print(f"- {name}: {len(takes)} takes, {len(channels_of(takes))} channels, {keys} keys")
     lib_rows = library_rows(libs, mocap, args.splits)
     print_library_table(lib_rows)
-    sty_rows = stylize_rows(mocap, libs, args.methods, not args.skip_blender)
+    sty_rows = stylize_rows(mocap, libs, args.methods, not args.skip_blender, args.params, args.repeat)
     print_stylize_table(sty_rows)
     if args.investigate:
         investigate(mocap, libs)

@@ -126,6 +126,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     g.add_argument("--bridge-idiom", choices=("library", "performer"), default=d.bridge_idiom)
     g.add_argument(
+        "--bridge-handles",
+        choices=("library", "nonweighted"),
+        default=d.bridge_handles,
+        help="library bridges: the library's handle weights, or non-weighted handles",
+    )
+    g.add_argument(
+        "--hold-tolerance",
+        type=_tolerance,
+        default=d.hold_tolerance,
+        help="library bridges: key a still stretch (within this fraction of the range) as a hold, or none",
+    )
+    g.add_argument(
+        "--hold-seconds", type=float, default=d.hold_seconds, help="shortest stretch keyed as a hold"
+    )
+    g.add_argument(
+        "--bridge-spacing",
+        choices=("library", "frames"),
+        default=d.bridge_spacing,
+        help="library bridges: tolerance keys apart by the library's short intervals, or 3 frames",
+    )
+    g.add_argument(
         "--no-keep-flat",
         dest="keep_flat",
         action="store_false",

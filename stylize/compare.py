@@ -38,12 +38,24 @@ KEY_TOLERANCE = 0.05  # "equal key count": within 5 %
 def bridge_at_keys(
     take: Take, database: Database, target: int, params: Mapping[str, Any], steps: int = 10
 ) -> tuple[Take, Report]:
-    """``bridge`` with the gap tolerance whose key count is nearest ``target`` (bisection in log)."""
+    """``bridge`` with the gap tolerance whose key count is nearest ``target`` (bisection in log).
+
+    With holds on (``hold_tolerance``), the hold tolerance moves in proportion to the gap
+    tolerance: a hold is keyed within the bridge's own tolerance, and the holds, not the gap
+    tolerance, would otherwise bound the bridge's key count from below.
+    """
+    p = Params(**params)
+    hold_ratio = None
+    if p.hold_tolerance is not None and p.gap_tolerance is not None:
+        hold_ratio = p.hold_tolerance / p.gap_tolerance
     lo, hi = math.log(1e-3), math.log(2.0)
     best: tuple[int, tuple[Take, Report]] | None = None
     for _ in range(steps):
         mid = (lo + hi) / 2
-        out = stylize(take, database, "bridge", **{**params, "gap_tolerance": math.exp(mid)})
+        knobs: dict[str, Any] = {"gap_tolerance": math.exp(mid)}
+        if hold_ratio is not None:
+            knobs["hold_tolerance"] = hold_ratio * math.exp(mid)
+        out = stylize(take, database, "bridge", **{**params, **knobs})
         keys = out[1].total.keys_out
         if best is None or abs(keys - target) < abs(best[0] - target):
             best = (keys, out)
@@ -118,7 +130,9 @@ def compare_take(
             out = stylize(take, database, m, **{**params, "threshold": thr * mult})
             rows.append(_row("sweep", m, mult, *out, take, library, name))
         if "bridge" in baselines:
-            gap = Params().gap_tolerance or 0.06
-            out = stylize(take, database, "bridge", gap_tolerance=gap * mult)
+            d = Params()
+            gap = d.gap_tolerance or 0.06
+            hold = None if d.hold_tolerance is None else d.hold_tolerance * mult  # as bridge_at_keys
+            out = stylize(take, database, "bridge", gap_tolerance=gap * mult, hold_tolerance=hold)
             rows.append(_row("sweep", "bridge", mult, *out, take, library, name))
     return rows

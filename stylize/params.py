@@ -71,6 +71,15 @@ class Params:
     whole-frame library land on whole frames), ``bridge_idiom`` (library: a
     gap is keyed with flat keys where the motion turns and breakdowns where
     it strays; performer: breakdowns with the performer's tangents).
+    What a library bridge takes from the library of the run
+    (:func:`stylize.bridging.bridge_style`): ``bridge_handles``
+    ("nonweighted": handles of 1/3; "library": the library's own handle
+    weights, pairwise), ``hold_tolerance`` (a stretch of at least
+    ``hold_seconds`` on which the smoothed mocap stays within this fraction
+    of the range of one value, and the raw within ``max_miss``, is keyed as a
+    hold: two flat keys at that value; None = no holds) and
+    ``bridge_spacing`` ("frames": tolerance keys at least 3 frames apart;
+    "library": at least the library's 10 % interval quantile).
     A channel whose mocap range is below ``min_range`` gets two flat keys.
     Baselines (:mod:`stylize.baselines`): ``keys`` (decimate, cartoon: keys to
     keep on every channel, or a ``{channel: keys}`` mapping), ``error``
@@ -106,6 +115,10 @@ class Params:
     keep_flat: bool = True
     whole_frames: bool = True
     bridge_idiom: str = "library"
+    bridge_handles: str = "library"
+    hold_tolerance: float | None = 0.06
+    hold_seconds: float = 0.15
+    bridge_spacing: str = "library"
     keys: int | dict[str, int] | None = None
     error: float | None = None
     sigma: float = 0.1
@@ -179,6 +192,16 @@ class Params:
             bad(f"sax_rank={self.sax_rank!r}: use exact or mindist")
         if self.bridge_idiom not in ("library", "performer"):
             bad(f"bridge_idiom={self.bridge_idiom!r}: use library or performer")
+        if self.bridge_handles not in ("nonweighted", "library"):
+            bad(f"bridge_handles={self.bridge_handles!r}: use nonweighted or library")
+        if self.bridge_spacing not in ("frames", "library"):
+            bad(f"bridge_spacing={self.bridge_spacing!r}: use frames or library")
+        if self.hold_tolerance is not None and not (
+            np.isfinite(self.hold_tolerance) and self.hold_tolerance > 0
+        ):
+            bad(f"hold_tolerance={self.hold_tolerance!r}: must be a positive fraction of the range (or None)")
+        if not (np.isfinite(self.hold_seconds) and self.hold_seconds > 0):
+            bad(f"hold_seconds={self.hold_seconds!r}: must be a positive number of seconds")
         if self.bounds not in (None, "auto"):
             bad(f"bounds={self.bounds!r}: use auto or None")
         counts = self.keys.values() if isinstance(self.keys, dict) else [self.keys]

@@ -26,6 +26,7 @@ from curves.model import Curve, Database, Key, Take
 from data_schema.names import METHODS
 from data_schema.report import Report
 from stylize.baselines.blender import BLENDER_BASELINES, run_blender_baseline
+from stylize.bridging import BridgeStyle, bridge_style
 from stylize.couple import auto_groups, follow_pairs, parse_groups
 from stylize.coverage import Coverage
 from stylize.driver import ChannelSteps, run_channels
@@ -68,7 +69,7 @@ def stylize_curve(
     """One channel: (stylized curve, number of matches).  ``params`` must be resolved; ``motion``
     (optional) is the curve's :func:`~stylize.motion.motion_curve` if already made."""
     m = None if method == "bridge" else matcher(method)
-    steps = curve_steps(curve, fps, database, m, params, path, motion)
+    steps = curve_steps(curve, fps, database, m, params, path, motion, library_style(database, fps, params))
     try:
         request = next(steps)
         while True:
@@ -87,11 +88,13 @@ def curve_steps(
     params: Params,
     path: str = "",
     motion: MotionCurve | None = None,
+    style: BridgeStyle | None = None,
 ) -> ChannelSteps:
     """:func:`stylize_curve` as a generator: yields each round's ``(motion, queries, keywords)``
     for the matcher and is sent its profiles (:mod:`stylize.driver` runs the rounds of several
     channels in lock step); returns (curve, matched spans as (first, last) take frames).
-    Without a matcher (``bridge``) every span is bridged."""
+    Without a matcher (``bridge``) every span is bridged.  ``style``: what the bridges take from
+    the library (:func:`library_style`; None keys them without it)."""
     method = "bridge" if matcher is None else matcher.name
     if motion is None:
         motion = motion_curve(
@@ -157,8 +160,31 @@ def curve_steps(
         keep_flat=params.keep_flat,
         whole_frames=params.whole_frames,
         bridge_idiom=params.bridge_idiom,
+        style=style,
     )
     return out, [(motion.start + m.start, motion.start + m.end) for m in kept]
+
+
+def library_style(database: Database, fps: float, params: Params) -> BridgeStyle | None:
+    """The :class:`~stylize.bridging.BridgeStyle` the run's bridges take from ``database``
+    (``bridge_handles``, ``hold_tolerance``, ``hold_seconds``, ``bridge_spacing``), learned from
+    the database of the run (every take of it, whatever ``emotion`` selects for matching); None
+    when every one of them is off.  ``tests/test_bridging_style.py`` checks that two databases give
+    two styles."""
+    if (
+        params.bridge_handles != "library"
+        and params.hold_tolerance is None
+        and params.bridge_spacing != "library"
+    ):
+        return None
+    return bridge_style(
+        database.takes,
+        fps,
+        handles=params.bridge_handles,
+        hold_tolerance=params.hold_tolerance,
+        hold_seconds=params.hold_seconds,
+        spacing=params.bridge_spacing,
+    )
 
 
 def mirror_pairs(take: Take, tolerance: float) -> list[tuple[str, str]]:
@@ -234,8 +260,10 @@ def _run_channels(
     motions = dict(zip(names, made, strict=True))
     share = (time.perf_counter() - t0) / max(len(names), 1)
 
+    style = library_style(database, take.fps, p)
+
     def steps_of(name: str) -> ChannelSteps:
-        return curve_steps(take.curves[name], take.fps, database, m, p, src, motions[name])
+        return curve_steps(take.curves[name], take.fps, database, m, p, src, motions[name], style)
 
     out = run_channels(names, steps_of, m, jobs)
     return [(n, c, k, secs + share) for n, c, k, secs in out]

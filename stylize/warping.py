@@ -61,7 +61,7 @@ import numpy as np
 
 from common.errors import ToonfaceError
 from curves.model import Curve, Key
-from stylize.bridging import bridge_gap, quick_samples
+from stylize.bridging import BridgeStyle, bridge_gap, quick_samples
 from stylize.motion import MotionCurve
 from stylize.queries import Match
 
@@ -245,6 +245,7 @@ def assemble(
     keep_flat: bool = False,
     whole_frames: bool = False,
     bridge_idiom: str = "performer",
+    style: BridgeStyle | None = None,
 ) -> tuple[Curve, list[Match]]:
     """The stylized curve: warped segments on their spans, bridges in between.
 
@@ -263,7 +264,7 @@ def assemble(
         (channel units) from the smoothed mocap is dropped and bridged: no
         large local miss.  None keeps them.
     keep_flat, whole_frames
-        :func:`warp_segment`'s; ``bridge_idiom``: :func:`bridge_gap`'s.
+        :func:`warp_segment`'s; ``bridge_idiom``, ``style``: :func:`bridge_gap`'s.
 
     Returns
     -------
@@ -300,11 +301,11 @@ def assemble(
     pos = 0
     for m, keys in warped:
         if m.start > pos:
-            runs.append(bridge_gap(motion, pos, m.start, gap_tolerance, bridge_idiom, max_miss))
+            runs.append(bridge_gap(motion, pos, m.start, gap_tolerance, bridge_idiom, max_miss, style))
         runs.append(keys)
         pos = m.end
     if pos < motion.n - 1 or not runs:
-        runs.append(bridge_gap(motion, pos, motion.n - 1, gap_tolerance, bridge_idiom, max_miss))
+        runs.append(bridge_gap(motion, pos, motion.n - 1, gap_tolerance, bridge_idiom, max_miss, style))
     if blend:
         runs = [within_bounds(r, 0.0, 1.0) for r in runs]
     keys_out: list[Key] = []

@@ -83,13 +83,11 @@ def stylized(libs, mocap):
 @pytest.mark.slow
 def test_stylizing_against_a_library_moves_the_take_toward_it(libs, feats, mocap, stylized):
     """Against either library the output is closer to it than the mocap and than bridge (the
-    method without matching) at the same keys.  On the Noto library's channels, the output
-    stylized against Noto is closer to Noto than the one stylized against Flare.
-
-    The converse for Flare is not asserted: it does not hold robustly (benchmarks/stylize.md, "Two
-    artists": on Flare's channels distance 0.288 vs 0.296, SAX 0.274 vs 0.286, but HMM 0.298 vs
-    0.288), since the 8 Flare takes hold few segments to match and half their segments are linear,
-    which the bridged keys of either output already resemble.
+    method without matching) at the same keys; and on either library's channels, the output
+    stylized against that library is closer to it than the one stylized against the other
+    (benchmarks/stylize.md, "Two artists" and "Bridges in the library's idiom": on Flare's
+    channels 0.17-0.18 against 0.33-0.35 with today's bridges; before them the Flare direction
+    did not hold for HMM, 0.298 vs 0.288).
     """
     for x in ("Noto", "Flare"):
         out, rep = stylized[x]
@@ -98,10 +96,11 @@ def test_stylizing_against_a_library_moves_the_take_toward_it(libs, feats, mocap
         bridged, brep = bridge_at_keys(mocap, Database(libs[x]), rep.total.keys_out, {})
         assert abs(brep.total.keys_out - rep.total.keys_out) <= 0.05 * rep.total.keys_out
         assert d < _d(style_features([bridged]), feats[x]), x
-    chans = {c for t in libs["Noto"] for c in t.curves}
-    own = _d(style_features([stylized["Noto"][0]], chans), feats["Noto"])
-    other = _d(style_features([stylized["Flare"][0]], chans), feats["Noto"])
-    assert own < other, (own, other)
+    for x, y in (("Noto", "Flare"), ("Flare", "Noto")):
+        chans = {c for t in libs[x] for c in t.curves}
+        own = _d(style_features([stylized[x][0]], chans), feats[x])
+        other = _d(style_features([stylized[y][0]], chans), feats[x])
+        assert own < other, (x, own, other)
 
 
 @pytest.mark.blender

@@ -6,8 +6,8 @@ Bezier (weight 1/3) and linear segments are such splines exactly
 in time at all, so no finite number of Hermite pieces is it exactly: it is
 followed by Hermite pieces through exact points of the curve (value and
 slope) until they stay within ``tolerance`` of it (default ``BAKE_TOL``
-value units, times the curve's range where that exceeds 1), which adds about
-one key per weighted segment at the default, not one per frame.  A step
+value units, times the curve's range where that exceeds 1), which adds at
+most about one key per weighted segment at the default, not one per frame.  A step
 inside a cubic curve becomes a hold and a ``STEP_RAMP``-frame ramp.
 
 Curves that share a sampler (the morph targets of one mesh, the components of
@@ -49,7 +49,11 @@ __all__ = [
 
 STEP_RAMP = 0.01  # frames: the ramp that stands in for a step inside a cubic curve
 MERGE = 1e-4  # frames: key times closer than this share one glTF key
-BAKE_TOL = 1e-3  # value units (times the curve's range above 1): how closely weighted segments are followed
+# value units (times the curve's range above 1): how closely weighted segments are followed; 0.5 % of a
+# blendshape's range, 20x inside the stylizer's largest miss (0.1). Stylized takes whose bridges carry
+# the library's handle weights are weighted almost everywhere: at 1e-3 the real take's file stored 2.2x
+# its keys, at 5e-3 1.6x (tests/test_formats_gltf_blender.py)
+BAKE_TOL = 5e-3
 GROUP_SLACK = 0.05  # grouping may store this fraction more keys than one sampler per curve would
 
 Knot = tuple[float, float, float, float]  # time (frames), value, in slope, out slope (per frame)
