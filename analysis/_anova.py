@@ -23,9 +23,9 @@ from typing import Literal
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from analysis._design import CellMeans, cell_means
+from analysis._dist import f_sf
 from analysis._sphericity import gg_epsilon, hf_epsilon, mauchly
 from common.errors import ToonfaceError
 
@@ -200,7 +200,7 @@ def fit_mixed_anova(
             ss = float(np.sum(hyp_ss[b][wc]))
             df1, df2 = len(bc) * k, error_df * k
             f_val = (ss / df1) / (sse / df2) if sse > 0 else float("nan")
-            p = float(stats.f.sf(f_val, df1, df2))
+            p = f_sf(f_val, df1, df2)
             rows.append(
                 {
                     "effect": ":".join(factors),
@@ -214,13 +214,9 @@ def fit_mixed_anova(
                     "F": f_val,
                     "p": p,
                     "eps_gg": gg,
-                    "p_gg": float(stats.f.sf(f_val, gg * df1, gg * df2)) if k >= 2 else float("nan"),
+                    "p_gg": f_sf(f_val, gg * df1, gg * df2) if k >= 2 else float("nan"),
                     "eps_hf": hf,
-                    "p_hf": (
-                        float(stats.f.sf(f_val, min(1.0, hf) * df1, min(1.0, hf) * df2))
-                        if k >= 2
-                        else float("nan")
-                    ),
+                    "p_hf": (f_sf(f_val, min(1.0, hf) * df1, min(1.0, hf) * df2) if k >= 2 else float("nan")),
                     "mauchly_w": mw,
                     "mauchly_p": mp,
                 }

@@ -78,8 +78,15 @@ class NewmanKeuls:
     def to_dict(self) -> dict:
         """The posthoc JSON (schema ``data_schema/posthoc.schema.json``)."""
 
+        # every pair names two means: look each mean's levels up once, not per mention
+        rows = self.means[self.factors].itertuples(index=False)
+        plain = {
+            i: {f: _plain(v) for f, v in zip(self.factors, r, strict=True)}
+            for i, r in zip(self.means.index, rows, strict=True)
+        }
+
         def lv(label):
-            return {f: _plain(v) for f, v in self.levels(label).items()}
+            return dict(plain[label])
 
         return {
             "effect": self.effect,

@@ -11,7 +11,8 @@ double integral
 Gauss-Legendre panels, in log s over the chi quantiles 1e-15..1-1e-15 and in
 z over [-8.5, 8.5], for all q at once.  The inner integral 1 - W(w) is
 tabulated once per k (step 0.004, up to the w beyond which it is below
-1e-17) and read through a cubic spline; the s nodes are cached per df,
+1e-17; Phi(z) - Phi(z - w), which does not depend on k, once for all k)
+and read through a cubic spline; the s nodes are cached per df,
 critical values per (k, df, alpha).  Agreement with scipy's exact
 ``studentized_range`` is tested to 1e-9 absolute (R's ``ptukey`` is itself
 only good to about 1e-6).
@@ -20,10 +21,16 @@ only good to about 1e-6).
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import interpolate, optimize, special, stats
+from scipy import special
+
+from analysis._dist import chi2_isf, chi2_ppf, norm_isf, norm_pdf
+
+if TYPE_CHECKING:
+    from scipy.interpolate import CubicSpline
 
 _Z_PANELS, _S_PANELS, _NODES = 12, 10, 24
 _W_STEP = 0.004
@@ -31,7 +38,7 @@ _W_STEP = 0.004
 
 def _w_max(k: int) -> float:
     """A w beyond which P(range of k normals > w) < 1e-17 (Bonferroni over the k(k-1)/2 pairs)."""
-    return float(np.sqrt(2.0) * stats.norm.isf(1e-17 / (k * (k - 1)))) + 0.5
+    return float(np.sqrt(2.0) * norm_isf(1e-17 / (k * (k - 1)))) + 0.5
 
 
 @lru_cache(maxsize=8)
@@ -46,8 +53,8 @@ def _gauss_panels(lo: float, hi: float, panels: int, nodes: int) -> tuple[np.nda
 @lru_cache(maxsize=256)
 def _s_nodes(df: float) -> tuple[np.ndarray, np.ndarray]:
     """Nodes s and weights f_S(s) ds of the scale of the studentized range."""
-    lo = 0.5 * np.log(stats.chi2.ppf(1e-15, df) / df)
-    hi = 0.5 * np.log(stats.chi2.isf(1e-15, df) / df)
+    lo = 0.5 * np.log(chi2_ppf(1e-15, df) / df)
+    hi = 0.5 * np.log(chi2_isf(1e-15, df) / df)
     t, wt = _gauss_panels(float(lo), float(hi), _S_PANELS, _NODES)
     s = np.exp(t)
     # log density of S = sqrt(chi2/df), times ds = s dt
@@ -57,21 +64,57 @@ def _s_nodes(df: float) -> tuple[np.ndarray, np.ndarray]:
     return s, wt * np.exp(logf)
 
 
-def _range_sf(w: np.ndarray, k: int) -> np.ndarray:
-    """P(range of k standard normals > w), for an array of w."""
+@lru_cache(maxsize=1)
+def _z_nodes() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Nodes z of the inner integral, their weights phi(z) dz, and Phi(z)."""
     z, wz = _gauss_panels(-8.5, 8.5, _Z_PANELS, _NODES)
-    phi = stats.norm.pdf(z) * wz
-    big = special.ndtr(z)
-    inner = big - special.ndtr(z - w[..., None])
-    val = big ** (k - 1) - np.clip(inner, 0, None) ** (k - 1)
+    return z, norm_pdf(z) * wz, special.ndtr(z)
+
+
+def _range_sf_from(inner: np.ndarray, k: int) -> np.ndarray:
+    """P(range of k standard normals > w) from ``inner = max(Phi(z) - Phi(z - w), 0)`` (a row per w)."""
+    _, phi, big = _z_nodes()
+    val = big ** (k - 1) - inner ** (k - 1)
     return np.clip(k * (val @ phi), 0.0, 1.0)
 
 
+def _range_sf(w: np.ndarray, k: int) -> np.ndarray:
+    """P(range of k standard normals > w), for an array of w."""
+    z, _, big = _z_nodes()
+    return _range_sf_from(np.clip(big - special.ndtr(z - w[..., None]), 0, None), k)
+
+
+_CHUNK = 2000  # rows of w per block of the table (a block of Phi(z) - Phi(z - w) is 4.6 MB)
+
+
+@lru_cache(maxsize=4)
+def _inner_block(b: int) -> np.ndarray:
+    """``max(Phi(z) - Phi(z - w), 0)`` for the w of block ``b`` of the grid 0, step, 2 step, ...
+
+    It does not depend on k, so every k's table shares it: element i of
+    ``np.arange(0, stop, step)`` is ``i * step`` whatever the stop, so block
+    b holds the same w, and each of its rows the same values, as block b of
+    any k's own grid.
+    """
+    z, _, big = _z_nodes()
+    w = np.arange(b * _CHUNK, (b + 1) * _CHUNK) * _W_STEP
+    return np.clip(big - special.ndtr(z - w[..., None]), 0, None)
+
+
 @lru_cache(maxsize=64)
-def _range_sf_spline(k: int) -> interpolate.CubicSpline:
+def _range_sf_spline(k: int) -> CubicSpline:
+    """Cubic spline through P(range of k > w) on the grid 0, step, ... up to ``_w_max(k)``.
+
+    The values are those of ``_range_sf`` on the grid in blocks of ``_CHUNK``
+    rows, to the last bit (``tests/test_analysis_posthoc.py`` checks it):
+    each block is a slice of the k-free :func:`_inner_block` of the same shape.
+    """
+    from scipy.interpolate import CubicSpline
+
     w = np.arange(0.0, _w_max(k) + _W_STEP / 2, _W_STEP)
-    vals = np.concatenate([_range_sf(w[i : i + 2000], k) for i in range(0, w.size, 2000)])
-    return interpolate.CubicSpline(w, vals)
+    blocks = [_inner_block(i // _CHUNK)[: min(_CHUNK, w.size - i)] for i in range(0, w.size, _CHUNK)]
+    vals = np.concatenate([_range_sf_from(inner, k) for inner in blocks])
+    return CubicSpline(w, vals)
 
 
 def _range_sf_fast(w: np.ndarray, k: int) -> np.ndarray:
@@ -110,6 +153,6 @@ def studentized_range_sf(q: ArrayLike, k: int, df: float) -> np.ndarray:
 @lru_cache(maxsize=1024)
 def studentized_range_isf(alpha: float, k: int, df: float) -> float:
     """Critical value q such that P(Q_{k,df} > q) = alpha (cached)."""
-    return float(
-        optimize.brentq(lambda x: float(studentized_range_sf(np.array([x]), k, df)[0]) - alpha, 1e-6, 100.0)
-    )
+    from scipy.optimize import brentq
+
+    return float(brentq(lambda x: float(studentized_range_sf(np.array([x]), k, df)[0]) - alpha, 1e-6, 100.0))

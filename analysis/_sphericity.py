@@ -10,7 +10,8 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from scipy import stats
+
+from analysis._dist import chi2_sf
 
 
 def mauchly(sspe: np.ndarray, error_df: int, n_cells: int | None = None) -> tuple[float, float]:
@@ -53,8 +54,8 @@ def mauchly(sspe: np.ndarray, error_df: int, n_cells: int | None = None) -> tupl
     w2 = (k + 2) * (k - 1) * (k - 2) * (2 * k**3 + 6 * k**2 + 3 * p_all + 2) / (288 * (n * k * rho) ** 2)
     z = -n * rho * log_w
     f = k * (k + 1) / 2 - 1
-    pr1 = stats.chi2.sf(z, f)
-    pr2 = stats.chi2.sf(z, f + 4)
+    pr1 = chi2_sf(z, f)
+    pr2 = chi2_sf(z, f + 4)
     return float(np.exp(log_w)), float(pr1 + w2 * (pr2 - pr1))
 
 

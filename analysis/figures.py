@@ -10,16 +10,15 @@ motion captured curve and the three different pattern-matching methods."
 
 from __future__ import annotations
 
+import io
 import json
 from collections.abc import Iterable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from matplotlib.figure import Figure
 
 from analysis.responses import experiment_data, load_responses
 from common.atomic import atomic_path
@@ -29,9 +28,12 @@ from data_schema.names import (
     EMOTION_ADJECTIVES,
     EMOTIONS,
     EXPERIMENT_CONDITIONS,
+    QUESTION_IDS,
     QUESTION_NAMES,
 )
-from data_schema.responses import QUESTIONS
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
 
 # grey levels and hatches that survive black-and-white print
 EMOTION_STYLE = {"anger": ("#4d4d4d", ""), "happiness": ("#bfbfbf", "//")}
@@ -57,18 +59,40 @@ def rating_summary(data: pd.DataFrame, question: str, conditions: Iterable[str])
     return agg.sort_values(["condition", "emotion"]).reset_index(drop=True)
 
 
-def _save(fig, png: Path) -> list[Path]:
-    out = []
-    for path in (png, png.with_suffix(".svg")):
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=200, bbox_inches="tight")
-        out.append(path)
-    plt.close(fig)
+def _figure(width: float, height: float) -> tuple[Figure, Axes]:
+    """A figure with one axes, outside pyplot (no figure manager to import, register or close)."""
+    fig = Figure(figsize=(width, height))
+    return fig, fig.subplots()
+
+
+def _drawn(fig: Figure, png_name: str) -> dict[str, bytes]:
+    """The figure as ``{png_name: PNG, its .svg name: SVG}``, drawn in memory."""
+    out = {}
+    for name, fmt in ((png_name, "png"), (str(Path(png_name).with_suffix(".svg")), "svg")):
+        buf = io.BytesIO()
+        fig.savefig(buf, format=fmt, dpi=200, bbox_inches="tight")
+        out[name] = buf.getvalue()
     return out
 
 
+def write_figures(files: dict[str, bytes], out_dir: str | Path) -> list[Path]:
+    """Write ``{file name: content}`` into the existing folder ``out_dir``, each file atomically."""
+    out_dir = Path(out_dir)
+    if not out_dir.is_dir():
+        raise ToonfaceError("output folder does not exist", path=out_dir)
+    written = []
+    for name, content in files.items():
+        with atomic_path(out_dir / name) as tmp:
+            tmp.write_bytes(content)
+        written.append(out_dir / name)
+    return written
+
+
 def rating_figures(
-    responses: str | Path | Iterable[str | Path], experiment: str, out_dir: str | Path
+    responses: str | Path | Iterable[str | Path],
+    experiment: str,
+    out_dir: str | Path,
+    data: pd.DataFrame | None = None,
 ) -> list[Path]:
     """One bar chart per question: mean rating per animation type and emotion, with SE bars.
 
@@ -80,6 +104,9 @@ def rating_figures(
         5 animation types (Figure 4) or 7 with the refined ones (Figure 5).
     out_dir : path
         Existing folder; gets ``ratings_<experiment>_<question>.png`` and ``.svg``.
+    data : DataFrame, optional
+        What :func:`analysis.responses.load_responses` returned for
+        ``responses`` (read once for several tables and figures).
 
     Returns
     -------
@@ -89,15 +116,30 @@ def rating_figures(
     out_dir = Path(out_dir)
     if not out_dir.is_dir():
         raise ToonfaceError("output folder does not exist", path=out_dir)
-    data = experiment_data(load_responses(responses), experiment)
+    files = rating_figure_files(load_responses(responses) if data is None else data, experiment)
+    return write_figures(files, out_dir)
+
+
+def rating_figure_files(
+    responses: pd.DataFrame, experiment: str, questions: Iterable[str] | None = None
+) -> dict[str, bytes]:
+    """The files of :func:`rating_figures` as ``{file name: content}``, written nowhere.
+
+    ``responses`` is what :func:`analysis.responses.load_responses` returned;
+    ``questions`` limits the charts to those questions (a question nobody
+    answered gives none).  The function reads and writes no file, so another
+    process can run it (the protocol's analysis stage does); the bytes are
+    those :func:`rating_figures` writes (``tests/test_analysis_tables.py``).
+    """
+    data = experiment_data(responses, experiment)
     conditions = [c for c in EXPERIMENT_CONDITIONS[experiment] if c in set(data["condition"])]
-    written: list[Path] = []
-    for q in QUESTIONS:
+    files: dict[str, bytes] = {}
+    for q in QUESTION_IDS if questions is None else questions:
         summ = rating_summary(data, q, conditions)
         if summ.empty:
             continue
         n = int(data.loc[data["question"] == q, "participant"].nunique())
-        fig, ax = plt.subplots(figsize=(1.1 * len(conditions) + 1.5, 3.6))
+        fig, ax = _figure(1.1 * len(conditions) + 1.5, 3.6)
         width = 0.38
         x = np.arange(len(conditions))
         for k, emo in enumerate(EMOTIONS):
@@ -125,10 +167,10 @@ def rating_figures(
         ax.spines[["top", "right"]].set_visible(False)
         ax.grid(axis="y", color="0.85", linewidth=0.6)
         ax.set_axisbelow(True)
-        written += _save(fig, out_dir / f"ratings_{experiment}_{q}.png")
-    if not written:
+        files.update(_drawn(fig, f"ratings_{experiment}_{q}.png"))
+    if not files and questions is None:
         raise ToonfaceError("no ratings to plot")
-    return written
+    return files
 
 
 def _read_report(path: Path) -> dict:
@@ -173,7 +215,7 @@ def keyframe_figure(report_paths: Iterable[str | Path], out: str | Path) -> Path
     out = Path(out)
     counts = keyframe_counts(report_paths)
     mocap = float(counts.loc[counts["method"] == "mocap", "mean"].iloc[0])
-    fig, ax = plt.subplots(figsize=(4.8, 3.4))
+    fig, ax = _figure(4.8, 3.4)
     names = [_wrap(METHOD_NAMES.get(m, m)) for m in counts["method"]]
     colors = ["#4d4d4d" if m == "mocap" else "#bfbfbf" for m in counts["method"]]
     bars = ax.bar(names, counts["mean"], color=colors, edgecolor="black", linewidth=0.6)
@@ -193,5 +235,5 @@ def keyframe_figure(report_paths: Iterable[str | Path], out: str | Path) -> Path
     ax.set_title(f"Keyframes per clip ({int(counts['count'].max())} clips per method)", fontsize=10)
     ax.spines[["top", "right"]].set_visible(False)
     ax.tick_params(axis="x", labelsize=9)
-    _save(fig, out)
+    write_figures(_drawn(fig, out.name), out.parent)
     return out

@@ -18,8 +18,7 @@ from typing import Literal
 import pandas as pd
 
 from common.errors import ToonfaceError
-from data_schema.names import EMOTIONS, EXPERIMENT_CONDITIONS
-from data_schema.responses import QUESTIONS, read_responses
+from data_schema.names import EMOTIONS, EXPERIMENT_CONDITIONS, QUESTION_IDS
 
 
 def response_files(path: str | Path) -> list[Path]:
@@ -38,25 +37,67 @@ def response_files(path: str | Path) -> list[Path]:
 
 
 def load_responses(paths: str | Path | Iterable[str | Path]) -> pd.DataFrame:
-    """Read and validate every response file; one table with a ``source_file`` column."""
+    """Read and validate every response file; one table with a ``source_file`` column.
+
+    The table is the concatenation of :func:`data_schema.responses.read_responses`
+    of each file, in order (``tests/test_analysis_tables.py`` checks both ways
+    give equal tables).  When every file has the response columns in order,
+    rows, and the same column types as read, the files are validated as one
+    table (the schema's checks are per value, so the verdict is the same, and
+    pandera's cost is per call: 16 files take a sixth of the time); otherwise,
+    or if that fails, file by file, so that an error names its file and line.
+    """
+    from data_schema.responses import read_responses  # pandera: only where files are read
+
     if isinstance(paths, (str, Path)):
         paths = [paths]
-    frames = []
-    for p in paths:
-        for f in response_files(p):
-            df = read_responses(f)
-            df["source_file"] = str(f)
-            frames.append(df)
-    if not frames:
+    files = [f for p in paths for f in response_files(p)]
+    if not files:
         raise ToonfaceError("no response files given")
+    together = _read_together(files)
+    if together is not None:
+        return together
+    frames = []
+    for f in files:
+        df = read_responses(f)
+        df["source_file"] = str(f)
+        frames.append(df)
     return pd.concat(frames, ignore_index=True)
+
+
+# how data_schema.responses.read_responses reads a file (ids stay text: "007" is not 7)
+_READ_DTYPES = {"participant": str, "exp1_participant": str, "clip_id": str}
+
+
+def _read_together(files: list[Path]) -> pd.DataFrame | None:
+    """The files read as :func:`read_responses` reads them and validated as one table, or None."""
+    from data_schema.responses import RESPONSE_COLUMNS, validate_responses
+
+    raws = []
+    for f in files:
+        try:
+            df = pd.read_csv(f, dtype=_READ_DTYPES)
+        except (OSError, ValueError, UnicodeDecodeError):  # pandas' parser errors are ValueErrors
+            return None
+        if list(df.columns) != list(RESPONSE_COLUMNS) or df.empty:
+            return None
+        raws.append(df)
+    if any(list(df.dtypes) != list(raws[0].dtypes) for df in raws):
+        return None
+    try:
+        table = validate_responses(pd.concat(raws, ignore_index=True), files[0])
+    except ToonfaceError:
+        return None
+    sources = pd.concat([pd.Series(str(f), index=df.index) for f, df in zip(files, raws, strict=True)])
+    table["source_file"] = sources.to_numpy()
+    return table
 
 
 def _check_values(df: pd.DataFrame, experiment: str) -> None:
     allowed = {
         "condition": EXPERIMENT_CONDITIONS[experiment],
         "emotion": EMOTIONS,
-        "question": QUESTIONS,
+        "question": QUESTION_IDS,
     }
     for col, ok in allowed.items():
         bad = df.loc[~df[col].isin(ok)]

@@ -107,6 +107,7 @@ def make_tables(
     corrected: bool = False,
     alpha: float = 0.05,
     ss_type: Literal[2, 3] = 3,
+    data: pd.DataFrame | None = None,
 ) -> dict:
     """Write Table 1 (``unrefined``) or Table 2 (``refined``) with its ANOVA and post hoc JSON.
 
@@ -127,6 +128,11 @@ def make_tables(
         Significance level of the effects and of the Newman-Keuls decisions.
     ss_type : {3, 2}
         Sums of squares.
+    data : DataFrame, optional
+        What :func:`analysis.responses.load_responses` returned for
+        ``responses``, to read them once for several tables and figures;
+        ``responses`` then only names them in messages.  The files written
+        are the same (``tests/test_analysis_tables.py``).
 
     Returns
     -------
@@ -139,7 +145,7 @@ def make_tables(
     out = Path(out_dir)
     if not out.is_dir():
         raise ToonfaceError("output folder does not exist", path=out)
-    data = experiment_data(load_responses(responses), experiment)
+    data = experiment_data(load_responses(responses) if data is None else data, experiment)
     source = str(responses) if isinstance(responses, (str, Path)) else ", ".join(map(str, responses))
     n = TABLE_NUMBER[experiment]
     rows, sphericity, dropped, n_part, docs = [], [], {}, {}, {}

@@ -12,6 +12,8 @@ Calls the analysis package on the study's responses and the stylize reports:
 
 from __future__ import annotations
 
+import concurrent.futures as cf
+import multiprocessing as mp
 from pathlib import Path
 from typing import Any
 
@@ -29,17 +31,63 @@ def analysis_inputs(ctx: RunContext) -> dict[str, Any]:
 
 
 def run_analysis(ctx: RunContext, work: Path) -> None:
-    from analysis.figures import keyframe_figure, rating_figures
+    """Write the tables and figures listed above into ``work``.
+
+    The response files are read and validated once, for both tables and all
+    figures.  With ``-j`` above 1 a child process forked from this one (so
+    it imports nothing again) draws the bar charts in memory, one job per
+    chart, while this process computes the tables, then draws the charts
+    the child has not started; with ``-j 1`` everything runs here.  The
+    files are those ``toonface analyze tables`` and ``figures`` write,
+    either way (``tests/test_analysis_tables.py``).
+    """
+    from analysis.figures import keyframe_figure, rating_figure_files, write_figures
+    from analysis.responses import load_responses
     from analysis.tables import make_tables
+    from common.errors import ToonfaceError
+    from data_schema.names import QUESTION_IDS
 
     c = ctx.config.analysis
     responses = ctx.stage_dir("study") / "responses"
-    for exp in EXPERIMENTS:
-        out = work / exp
-        out.mkdir()
-        make_tables(responses, exp, out, corrected=c.corrected, alpha=c.alpha)
-        fig_dir = work / "figures" / exp
-        fig_dir.mkdir(parents=True)
-        rating_figures(responses, exp, fig_dir)
-    reports = sorted((ctx.stage_dir("stylize") / "reports").glob("*.json"))
-    keyframe_figure(reports, work / "figure3.png")
+    data = load_responses(responses)
+    charts = [(exp, q) for exp in EXPERIMENTS for q in QUESTION_IDS]
+    pool = _chart_worker(ctx.jobs)
+    try:
+        jobs = [pool.submit(rating_figure_files, data, exp, [q]) for exp, q in charts] if pool else []
+        for exp in EXPERIMENTS:
+            out = work / exp
+            out.mkdir()
+            make_tables(responses, exp, out, corrected=c.corrected, alpha=c.alpha, data=data)
+        reports = sorted((ctx.stage_dir("stylize") / "reports").glob("*.json"))
+        keyframe_figure(reports, work / "figure3.png")
+        if pool:
+            # the charts the worker has not started yet are drawn here while it draws the others
+            mine = {i for i in reversed(range(len(jobs))) if jobs[i].cancel()}
+            drawn = {i: rating_figure_files(data, charts[i][0], [charts[i][1]]) for i in sorted(mine)}
+            drawn.update({i: job.result() for i, job in enumerate(jobs) if i not in mine})
+            files = {exp: {} for exp in EXPERIMENTS}
+            for i, (exp, _) in enumerate(charts):
+                files[exp].update(drawn[i])  # in the order of the questions, as without a worker
+        else:
+            files = {exp: rating_figure_files(data, exp) for exp in EXPERIMENTS}
+        for exp in EXPERIMENTS:
+            if not files[exp]:
+                raise ToonfaceError("no ratings to plot", path=responses)
+            (work / "figures" / exp).mkdir(parents=True)
+            write_figures(files[exp], work / "figures" / exp)
+    finally:
+        if pool:
+            pool.shutdown(cancel_futures=True)
+
+
+def _chart_worker(jobs: int) -> cf.ProcessPoolExecutor | None:
+    """One forked worker when there is a second core to use (``-j`` above 1), else None.
+
+    A forked child starts with everything this process has imported (pandas,
+    matplotlib: a fresh process would pay about a second for them), and the
+    charts are half the stage's work.  They never go to the run's executor:
+    a Dask cluster would pay start-up and transfer for two seconds of drawing.
+    """
+    if jobs > 1 and "fork" in mp.get_all_start_methods():
+        return cf.ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("fork"))
+    return None

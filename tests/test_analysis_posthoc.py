@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from scipy import stats
+from scipy.interpolate import CubicSpline
 
 from analysis import compare_means, newman_keuls, studentized_range_isf, studentized_range_sf
 from tests.fixed_means import simulate_responses
@@ -35,6 +36,19 @@ def test_studentized_range_matches_r_ptukey_to_its_accuracy():
     for r in json.loads((R_DIR / "reference" / "ptukey.json").read_text()):
         ours = studentized_range_sf(np.array([r["q"]]), r["nmeans"], r["df"])[0]
         assert ours == pytest.approx(r["p"], abs=2e-6)
+
+
+def test_shared_tables_equal_each_k_computed_alone():
+    """The spline of every k takes Phi(z) - Phi(z - w) from blocks shared by all k; its values
+    are those of the direct computation on k's own grid in blocks of 2000 w, bit for bit."""
+    from analysis import _ptukey
+
+    for k in (2, 3, 7, 14, 30, 90):
+        w = np.arange(0.0, _ptukey._w_max(k) + _ptukey._W_STEP / 2, _ptukey._W_STEP)
+        direct = np.concatenate([_ptukey._range_sf(w[i : i + 2000], k) for i in range(0, w.size, 2000)])
+        spline = _ptukey._range_sf_spline(k)
+        alone = CubicSpline(w, direct)
+        assert np.array_equal(spline.x, alone.x) and np.array_equal(spline.c, alone.c)
 
 
 def test_lane_hyperstat_example():

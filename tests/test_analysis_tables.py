@@ -337,3 +337,98 @@ def test_too_few_participants_for_mauchly_give_null_not_a_crash(tmp_path):
     assert undefined and all(s["mauchly_p"] is None for s in undefined)
     assert all(0 < s["eps_gg"] <= 1 for s in result["sphericity"])
     assert json.loads((out / "table2_summary.json").read_text())["sphericity"][0]["question"]
+
+
+def _reports(folder: Path) -> list[Path]:
+    folder.mkdir(parents=True)
+    paths = []
+    for i, (m, k) in enumerate([("distance", 40), ("sax", 52), ("hmm", 46)]):
+        total = {"keys_in": 480, "keys_out": k, "reduction": 0.9, "rms": 0.0, "max_dev": 0.0, "matches": 1}
+        doc = {"schema": "toonface.report/1", "method": m, "take": "t", "total": {**total, "seconds": 0.1}}
+        (folder / f"r{i}.json").write_text(json.dumps({**doc, "channels": {}}))
+        paths.append(folder / f"r{i}.json")
+    return paths
+
+
+def _normalized_svg(data: bytes) -> bytes:
+    """An SVG without its date, the ids matplotlib draws at random numbered in order of appearance."""
+    import re
+
+    names: dict[bytes, bytes] = {}
+    data = re.sub(rb"<dc:date>[^<]*</dc:date>", b"", data)
+    return re.sub(
+        rb'(?<=id=")[^"]+|(?<=href="#)[^"]+|(?<=url\(#)[^)]+',
+        lambda m: names.setdefault(m.group(0), b"id%d" % len(names)),
+        data,
+    )
+
+
+def _contents(folder: Path) -> dict[str, bytes]:
+    """Every file under ``folder`` by its relative name (SVGs normalized)."""
+    out = {}
+    for p in sorted(folder.rglob("*")):
+        if p.is_file():
+            data = p.read_bytes()
+            out[p.relative_to(folder).as_posix()] = _normalized_svg(data) if p.suffix == ".svg" else data
+    return out
+
+
+@pytest.mark.slow
+def test_the_analysis_stage_writes_what_the_functions_write(study, tmp_path):
+    """The stage reads the responses once and, with -j 2, draws the bar charts in a forked child;
+    its files are byte for byte those of make_tables / rating_figures / keyframe_figure
+    called on the files, each reading them itself (SVGs up to their date and random ids)."""
+    import shutil
+    from types import SimpleNamespace
+
+    from protocol.analysis_stage import EXPERIMENTS, run_analysis
+
+    run = tmp_path / "run"
+    shutil.copytree(study, run / "study" / "responses")
+    reports = _reports(run / "stylize" / "reports")
+    alone = tmp_path / "alone"
+    for exp in EXPERIMENTS:
+        (alone / exp).mkdir(parents=True)
+        make_tables(run / "study" / "responses", exp, alone / exp)
+        (alone / "figures" / exp).mkdir(parents=True)
+        rating_figures(run / "study" / "responses", exp, alone / "figures" / exp)
+    keyframe_figure(reports, alone / "figure3.png")
+    config = SimpleNamespace(analysis=SimpleNamespace(corrected=False, alpha=0.05))
+    for jobs in (1, 2):  # here, then the charts in a forked child
+        ctx = SimpleNamespace(config=config, jobs=jobs, stage_dir=lambda s: run / s)
+        (tmp_path / f"j{jobs}").mkdir()
+        run_analysis(ctx, tmp_path / f"j{jobs}")
+        got, want = _contents(tmp_path / f"j{jobs}"), _contents(alone)
+        assert sorted(got) == sorted(want)
+        assert sum(k.startswith("figures/") for k in want) == 16 and "refined/table2.tex" in want
+        assert [k for k in want if got[k] != want[k]] == []
+
+
+def test_responses_validated_together_equal_file_by_file(study, tmp_path):
+    import shutil
+
+    from analysis.responses import load_responses, response_files
+    from data_schema.responses import read_responses
+
+    def each(paths):
+        frames = [read_responses(f).assign(source_file=str(f)) for f in paths]
+        return pd.concat(frames, ignore_index=True)
+
+    files = response_files(study)
+    pd.testing.assert_frame_equal(load_responses(study), each(files), check_exact=True)
+    # a file the schema rejects is named with its line, as file by file
+    bad = tmp_path / "ds"
+    shutil.copytree(study, bad)
+    target = response_files(bad)[3]
+    lines = target.read_text().splitlines()
+    head = lines[0].split(",")
+    row = lines[2].split(",")
+    row[head.index("rating")] = "9"
+    lines[2] = ",".join(row)
+    target.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ToonfaceError) as caught:
+        load_responses(bad)
+    assert target.name in str(caught.value) and "line 3" in str(caught.value)
+    with pytest.raises(ToonfaceError) as alone:
+        read_responses(target)
+    assert str(alone.value) == str(caught.value)
