@@ -1,100 +1,105 @@
 """The schema of the ``[simulation]`` table: simulated participants and their rating model.
 
-Part of the study config (:mod:`data_schema.study`).
+Part of the study config (:mod:`data_schema.study`).  The rating model is a
+model observer (:mod:`study.observer`): it rates a clip from its measured
+properties (:mod:`data_schema.clip_properties`), never from its condition;
+no default here is a rating of the paper or was fitted to its F values.
+Checked by ``tests/test_study_observer.py`` and ``tests/test_study_design.py``.
 """
 
 from __future__ import annotations
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from common.errors import ToonfaceError
-from data_schema.names import CONDITIONS, Condition, Emotion, QuestionId
+from data_schema.clip_properties import PROPERTY_NAMES
+from data_schema.names import QuestionId
 
-__all__ = ["RatingModel", "SimulationConfig"]
+__all__ = ["DEFAULT_WEIGHTS", "RatingModel", "SimulationConfig"]
 
 _STRICT = ConfigDict(extra="forbid")
 
 
-def _default_means() -> dict[str, dict[str, dict[str, float]]]:
-    """Mean rating per condition x emotion x question of the simulated participants.
+#: the a-priori weights of the model observer, per question: latent units per sd of the property
+#: across the study's clips (a negative weight: the more of the property, the lower the rating).
+#: Why each one, in words (also ``study/README.md``, "The model observer"):
+DEFAULT_WEIGHTS: dict[str, dict[str, float]] = {
+    # appeal falls with jitter (a shaky face looks unwell, not alive), rises with likeness to the
+    # artist library (smaller style distance), and falls with lopsided brows and eyes
+    "appealing": {"log_jitter": -0.5, "style_distance": -0.4, "lr_asymmetry": -0.2},
+    # the message (block 3, with the sentence heard) rises with fidelity to the performance it was
+    # acted with (a smaller RMS to the clip's mocap) and with the range of expression shown
+    "message": {"rms_to_mocap": -0.5, "range": 0.3},
+    # expressiveness rises with the range of expression and with how much the face moves on screen
+    "expressive": {"range": 0.5, "motion_energy": 0.3},
+    # cartooniness rises with likeness to the (cartoon) library and with holds, the animator's
+    # stops that dense mocap never makes
+    "cartoony": {"style_distance": -0.5, "holds": 0.4},
+}
 
-    Sources, all from the paper's section "Perceptual Tests" / "Experiment 2":
 
-    - ``appealing``: the reported means, artist 5.25, mocap 4.49, distance 4.2,
-      SAX 3.55, HMM 3.67; "no other main effects or interactions", so equal
-      for both emotions.  Refined: "rated equally high on appeal as the
-      motion-capture animations" -> 4.49.
-    - ``expressive`` (not reported as numbers; values chosen to follow the
-      rankings): artist highest; mocap and synthesized similar, HMM above
-      distance; anger above happiness; angry HMM as high as artist; happy
-      artist and mocap above the synthesized.  Refined: angry HMM-refined
-      like artist, happy distance-refined above the unrefined clips.
-    - ``cartoony`` (rankings only): artist highest; angry HMM as cartoony as
-      artist; happy artist above all.  Refined: angry HMM-refined as cartoony
-      as artist, happy refined below artist, no gain over unrefined.
-    - ``message`` (rankings only): artist and mocap above the synthesized;
-      anger above happiness; angry mocap, distance and HMM similar; happy
-      synthesized lowest.  Refined: like mocap and above the unrefined;
-      happy distance-refined like artist.
-    """
-    e, a, c, m = "expressive", "appealing", "cartoony", "message"
-    appeal = {"artist": 5.25, "mocap": 4.49, "distance": 4.2, "sax": 3.55, "hmm": 3.67}
-    appeal |= {"distance-refined": 4.49, "hmm-refined": 4.49}
-    anger = {
-        "artist": {e: 5.9, c: 5.6, m: 5.7},
-        "mocap": {e: 4.3, c: 3.4, m: 5.0},
-        "distance": {e: 4.0, c: 3.6, m: 4.9},
-        "sax": {e: 4.2, c: 3.7, m: 4.3},
-        "hmm": {e: 5.7, c: 5.4, m: 4.9},
-        "distance-refined": {e: 4.3, c: 3.9, m: 5.1},
-        "hmm-refined": {e: 5.8, c: 5.5, m: 5.1},
-    }
-    happiness = {
-        "artist": {e: 5.5, c: 5.7, m: 5.4},
-        "mocap": {e: 4.9, c: 3.3, m: 4.9},
-        "distance": {e: 3.6, c: 3.7, m: 3.7},
-        "sax": {e: 3.5, c: 3.5, m: 3.4},
-        "hmm": {e: 3.8, c: 3.9, m: 3.6},
-        "distance-refined": {e: 4.6, c: 3.8, m: 5.3},
-        "hmm-refined": {e: 4.1, c: 3.9, m: 4.6},
-    }
-    out: dict[str, dict[str, dict[str, float]]] = {}
-    for cond in CONDITIONS:
-        out[cond] = {
-            "anger": anger[cond] | {a: appeal[cond]},
-            "happiness": happiness[cond] | {a: appeal[cond]},
-        }
-    return out
+def _default_weights() -> dict[str, dict[str, float]]:
+    return {q: dict(w) for q, w in DEFAULT_WEIGHTS.items()}
 
 
 class RatingModel(BaseModel):
-    """How a simulated participant rates a clip.
+    """The model observer: how a simulated participant rates the clip on screen.
 
-    rating = clip(round(mean[condition][emotion][question] + u_p + v_pcq + e), 1, 7),
-    with u_p ~ N(0, participant_sd) once per participant (a random intercept),
-    v_pcq ~ N(0, participant_condition_sd) once per participant, condition and
-    question (people disagree on which animation type they prefer)
-    and e ~ N(0, noise_sd) per answer, all drawn from the participant's seed.
+    For participant ``p``, question ``q`` and a clip with standardized properties
+    ``z_k`` (each property's z score over the clips of the properties file; a
+    property the clip lacks, or one with no spread, counts 0)::
+
+        latent = intercept_q + sum_k (w_qk + b_pqk) z_k + u_p + e
+        rating = 1 + #{thresholds below latent}            (1..7)
+
+    with ``u_p ~ N(0, participant_sd)`` once per person (the random intercept),
+    ``b_pqk ~ N(0, slope_sd)`` once per person, question and property the
+    question weighs (random slopes: people differ in how much jitter bothers
+    them) and ``e ~ N(0, noise_sd)`` per answer.  Nothing in it names a
+    condition: what the observer rates is what the clip shows.  Defined once,
+    used by every simulated answer (:mod:`study.observer`).
     """
 
     model_config = _STRICT
 
-    means: dict[Condition, dict[Emotion, dict[QuestionId, float]]] = Field(
-        default_factory=_default_means,
+    weights: dict[QuestionId, dict[str, float]] = Field(
+        default_factory=_default_weights,
         description=(
-            "mean rating per condition x emotion x question; defaults follow the paper (see _default_means)"
+            "per question, property -> weight (latent units per sd of the property over the clips); "
+            "defaults chosen a priori (DEFAULT_WEIGHTS): appeal falls with jitter, style distance and "
+            "L/R asymmetry; the message rises with fidelity and range; expressiveness with range and "
+            "motion energy; cartooniness with likeness to the library and holds"
         ),
     )
-    participant_sd: float = Field(default=0.6, ge=0, description="sd of the random participant intercept")
-    participant_condition_sd: float = Field(
-        default=0.6,
+    intercepts: dict[QuestionId, float] = Field(
+        default_factory=dict,
+        description="latent intercept per question (default 0: the middle of the scale, no a-priori bias)",
+    )
+    participant_sd: float = Field(
+        default=0.5,
         ge=0,
         description=(
-            "sd of a random participant x condition x question deviation; 0.6 brings the appeal "
-            "F(4, 64) of 18 simulated participants near the paper's 21.6 (without it, F is ~150)"
+            "sd of the random participant intercept (latent units; half the answer noise: people use "
+            "the scale differently, but less than one answer differs from the next)"
         ),
     )
-    noise_sd: float = Field(default=0.8, ge=0, description="sd of the per-answer noise")
+    slope_sd: float = Field(
+        default=0.2,
+        ge=0,
+        description=(
+            "sd of each random slope (latent units per sd of a property; 0.2 is less than half of the "
+            "fixed weights, so a property's direction is shared by nearly everyone)"
+        ),
+    )
+    noise_sd: float = Field(
+        default=1.0, ge=0, description="sd of the per-answer noise (the latent unit: one category width)"
+    )
+    thresholds: list[float] = Field(
+        default_factory=lambda: [-2.5, -1.5, -0.5, 0.5, 1.5, 2.5],
+        description=(
+            "the 6 increasing cut points between ratings 1|2, ..., 6|7 on the latent scale (default: "
+            "equal widths of one noise sd, centred on 4, the scale's middle)"
+        ),
+    )
     frame_step: int = Field(
         default=8,
         ge=1,
@@ -106,23 +111,28 @@ class RatingModel(BaseModel):
     )
 
     @model_validator(mode="after")
-    def _in_scale(self) -> RatingModel:
-        for cond, per_emotion in self.means.items():
-            for emo, per_q in per_emotion.items():
-                for q, mu in per_q.items():
-                    if not 1.0 <= mu <= 7.0:
-                        raise ValueError(f"means.{cond}.{emo}.{q} = {mu} is outside the 1..7 scale")
+    def _check(self) -> RatingModel:
+        t = self.thresholds
+        if len(t) != 6:
+            raise ValueError(f"thresholds: {len(t)} cut points; a 7-point scale needs 6")
+        for i in range(1, len(t)):
+            if not t[i] > t[i - 1]:
+                raise ValueError(f"thresholds must be increasing: {t[i - 1]:g} then {t[i]:g}")
+        for q, per in self.weights.items():
+            for name, w in per.items():
+                if name not in PROPERTY_NAMES:
+                    raise ValueError(
+                        f"weights.{q}.{name}: the observer cannot measure {name!r} "
+                        f"(it measures {', '.join(PROPERTY_NAMES)})"
+                    )
+                if w != w:
+                    raise ValueError(f"weights.{q}.{name} is NaN")
         return self
 
-    def mean(self, condition: str, emotion: str, question: str) -> float:
-        """The model's mean rating of one cell; ToonfaceError if the model lacks it."""
-        try:
-            return self.means[condition][emotion][question]  # type: ignore[index]
-        except KeyError:
-            raise ToonfaceError(
-                f"rating model has no mean for condition {condition!r}, "
-                f"emotion {emotion!r}, question {question!r}"
-            ) from None
+    def properties_used(self) -> tuple[str, ...]:
+        """Every property some question weighs, in :data:`PROPERTY_NAMES` order."""
+        used = {k for per in self.weights.values() for k in per}
+        return tuple(p for p in PROPERTY_NAMES if p in used)
 
 
 class SimulationConfig(BaseModel):
@@ -149,7 +159,9 @@ class SimulationConfig(BaseModel):
             "0: none (no display needed)"
         ),
     )
-    model: RatingModel = Field(default_factory=RatingModel, description="the rating model")
+    model: RatingModel = Field(
+        default_factory=RatingModel, description="the model observer (its rating model)"
+    )
 
     @model_validator(mode="after")
     def _counts(self) -> SimulationConfig:

@@ -37,15 +37,14 @@ Example (all keys optional; shown with their defaults, abridged)::
     refined_participants = 14
     refined_female = 6
 
-    [simulation.model]
-    participant_sd = 0.6
-    noise_sd = 0.8
+    [simulation.model]              # the model observer (data_schema/simulation.py)
+    participant_sd = 0.5
+    slope_sd = 0.2
+    noise_sd = 1.0
+    thresholds = [-2.5, -1.5, -0.5, 0.5, 1.5, 2.5]
     frame_step = 8
-    [simulation.model.means.artist.anger]
-    expressive = 5.9
-    appealing = 5.25
-    cartoony = 5.6
-    message = 5.6
+    [simulation.model.weights]
+    appealing = { log_jitter = -0.5, style_distance = -0.4, lr_asymmetry = -0.2 }
 
 Blocks are numbered in the order a participant sees them: blocks
 ``1 .. len(emotions)`` show one emotion each (in the group's

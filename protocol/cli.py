@@ -6,6 +6,7 @@
     toonface library build|info ...         (curves.library_cli)
     toonface render clips|sheet|compare|export-blend ...  (render.cli)
     toonface study run|simulate|schedule ... (study.cli)
+    toonface study properties|power ...      (protocol.clip_properties, protocol.power)
     toonface analyze anova|posthoc|tables|figures ...   (analysis.cli)
     toonface protocol init|run ...          (protocol.main)
 
@@ -32,6 +33,13 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "protocol": ("protocol.main", "run the paper's protocol end to end"),
 }
 
+# `study` subcommands that measure clips or fit ANOVAs: they join study with stylize or analysis,
+# which only the protocol floor may import
+STUDY_ON_PROTOCOL_FLOOR: dict[str, str] = {
+    "properties": "protocol.clip_properties",
+    "power": "protocol.power",
+}
+
 USAGE = "usage: toonface COMMAND [ARGS...]\n\ncommands:\n" + "\n".join(
     f"  {name:<10}{help_}" for name, (_, help_) in COMMANDS.items()
 )
@@ -52,6 +60,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"toonface: error: unknown command {name!r}\n{USAGE}", file=sys.stderr)
         return 2
     module, _ = COMMANDS[name]
+    if name == "study" and len(args) > 1 and args[1] in STUDY_ON_PROTOCOL_FLOOR:
+        return run_cli(importlib.import_module(STUDY_ON_PROTOCOL_FLOOR[args[1]]).main, args[2:])
     return run_cli(importlib.import_module(module).main, args[1:])
 
 

@@ -7,7 +7,8 @@ versions; the stimuli (contact sheet, clip links); Figure 2 (mocap against
 each method, keys marked); Figure 3 (keyframes per method, reduction);
 Tables 1 and 2; Figures 4-5 (rating bar charts); sphericity and which
 effects a Greenhouse-Geisser correction changes; who was dropped and why;
-the run's stages and times.
+the model observers, the design's null calibration and its power
+(:mod:`protocol.report_power`); the run's stages and times.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from common.atomic import atomic_write
 from protocol.config import config_toml
 from protocol.report_analysis import analysis_sections
 from protocol.report_html import Section, render_html, render_markdown
+from protocol.report_power import observer_words, power_section
 from protocol.runner import STAGE_SCHEMA, RunContext, read_stage_manifest, stage_output_hash
 
 PACKAGES: tuple[str, ...] = (
@@ -69,11 +71,11 @@ def _load(path: Path) -> Any:
 
 
 def _model_terms(model: Any) -> str:
-    """The rating model's numeric parameters, named as its fields describe them."""
+    """The rating model's random terms (its ``*_sd`` fields), named as their fields describe them."""
     parts = []
     for name, field in type(model).model_fields.items():
         value = getattr(model, name)
-        if name == "means" or not isinstance(value, int | float) or isinstance(value, bool):
+        if not name.endswith("_sd") or not isinstance(value, int | float) or isinstance(value, bool):
             continue
         what = (field.description or name).split(";")[0].split("(")[0].strip()
         parts.append(f"{what}: {value:g}")
@@ -90,11 +92,18 @@ def _simulated(ctx: RunContext, polish: dict[str, Any], audio: list[dict[str, An
         f"{sim.refined_participants} of them ({sim.refined_female} female, "
         f"{sim.refined_participants - sim.refined_female} male) in experiment 2, each running the real "
         "PsychoPy experiment (window, clip playback, trial order, response files) with emulated key presses. "
-        "Their ratings follow the rating model of the [simulation] table: a mean per condition, emotion "
-        "and question chosen to follow the paper's reported means and rankings, plus random terms ("
+        "They are model observers: each rating is computed from measured properties of the clip on "
+        "screen (style distance to the artist library, RMS to the clip's mocap, jitter, range of "
+        "expression, L/R asymmetry, holds, motion energy of the rendered frames; study/properties.json) "
+        "through the ordinal model of [simulation.model] (study/observer.py), never from a condition's "
+        "name or the paper's means. What drives each question: "
+        + observer_words(sim.model)
+        + ". Random terms: "
         + _model_terms(sim.model)
-        + "). The tables below therefore test the harness, not the method: they show whether the pipeline "
-        "recovers the effects built into the model."
+        + ". The tables below therefore show what these measures of the clips imply under that model, "
+        "and would change if the stylizer's output changed; they are not a perceptual result. The section "
+        "'Model observers, calibration and power' shows that the design rejects at its alpha when every "
+        "condition shows the same clip, and how many participants each effect needs."
     )
     refined = ", ".join(f"{r['clip_id']} (from {r['from']})" for r in polish.get("refined", []))
     s.note(
@@ -257,6 +266,7 @@ def run_report(ctx: RunContext, work: Path) -> None:
         _figure2_section(ctx),
         _figure3_section(ctx),
         *analysis_sections(ctx),
+        power_section(c, ctx.stage_dir("study") / "properties.json", work),
         _config_section(ctx),
         _run_section(ctx),
     ]

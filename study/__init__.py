@@ -6,7 +6,8 @@ Public API (imported lazily, so ``import study`` loads neither psychopy nor pand
 - :func:`find_clips`, :func:`build_schedule`, :func:`expected_answers`,
   :func:`write_conditions_csv` (``study.design``): the trial schedule, no window.
 - :class:`ResponseStore`, :func:`response_path` (``study.store``): the psych-DS response files.
-- :func:`simulated_rating` (``study.ratings``): the rating model of simulated participants.
+- :class:`Observer`, :func:`load_observer`, :func:`sample_ratings` (``study.observer``): the model
+  observer, the one rating model of simulated participants (ratings from the clip's properties).
 - :func:`simulate_participants` (``study.simulate``): simulated sessions of the real experiment.
 - :func:`run_session` (``study.experiment``, imports psychopy): one session in one window.
 - :func:`run_headless_session` (``study.headless``): a simulated participant's session, no window.
@@ -31,7 +32,9 @@ _API = {
     "write_conditions_csv": "study.design",
     "ResponseStore": "study.store",
     "response_path": "study.store",
-    "simulated_rating": "study.ratings",
+    "Observer": "study.observer",
+    "load_observer": "study.observer",
+    "sample_ratings": "study.observer",
     "simulate_participants": "study.simulate",
     "run_session": "study.experiment",
     "run_headless_session": "study.headless",

@@ -5,12 +5,19 @@
     toonface study run --protocol P --clips M --participant P07 --sex female --age 23 [--group 2]
                        [--out responses/] [--resume] [--experiment refined --exp1-participant P07]
                        [--fullscreen | --windowed] [--audio-device NAME]
-                       [--simulate [--model ratings.toml] [--headless]]
+                       [--simulate [--model ratings.toml] [--properties clips/properties.json] [--headless]]
     toonface study simulate --protocol P --clips M --participants 18 --female 7 [--model ratings.toml]
+                            [--properties clips/properties.json]
                             --out responses/ [-j 2] [--experiment unrefined|refined] [--resume]
                             [--window-participants N]
     toonface study export-web --protocol P --clips M --out site/ --participants N   (study.web.cli)
     toonface study import-web RESULTS... --out responses/                            (study.web.cli)
+    toonface study properties --stimuli S --clips M [--out clips/properties.json]   (protocol.clip_properties)
+    toonface study power --protocol P --clips M --participants 10,18,30 [--reps 1000] [--json]
+                         [--plot PNG]                                               (protocol.power)
+
+``properties`` and ``power`` measure clips and fit ANOVAs, so they live on the
+protocol floor (``toonface`` routes them there); ``python -m study`` has the others.
 
 Every input is checked (protocol, clips and their files, output folder,
 display, audio, ids, an existing session) before the session file is
@@ -22,7 +29,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from common.cli import Parser, subcommands
+from common.cli import Parser, default_jobs, subcommands
 from data_schema.names import EXPERIMENTS
 from study.web import cli as web_cli
 
@@ -84,6 +91,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--model", type=Path, help="rating model TOML for --simulate (default: [simulation.model])"
     )
+    p.add_argument(
+        "--properties",
+        type=Path,
+        help="--simulate: the clips' properties (default: properties.json beside --clips)",
+    )
     p.add_argument("--frame-step", type=int, help="--simulate: show every n-th frame (default: the model's)")
     p.add_argument(
         "--realtime", action="store_true", help="--simulate at real speed (vsync, every frame, audio)"
@@ -102,8 +114,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--model", type=Path, help="rating model TOML (default: the protocol's [simulation.model])"
     )
+    p.add_argument(
+        "--properties", type=Path, help="the clips' properties (default: properties.json beside --clips)"
+    )
     p.add_argument("--out", type=Path, required=True, help="psych-DS dataset folder")
-    p.add_argument("-j", "--jobs", type=int, default=2, help="sessions run in parallel processes")
+    p.add_argument("-j", "--jobs", type=int, default=default_jobs(),
+                   help="sessions run in parallel processes (default: the usable cores)")  # fmt: skip
     p.add_argument("--resume", action="store_true", help="resume interrupted sessions, skip complete ones")
     p.add_argument("--prefix", default="S", help="participant id prefix (S01, S02, ...)")
     p.add_argument("--window-size", type=_size, default=(320, 240), help="window size (default 320x240)")
@@ -156,6 +172,7 @@ def _simulate(args: argparse.Namespace) -> int:
         participants=args.participants,
         female=args.female,
         model=args.model,
+        properties=args.properties,
         jobs=args.jobs,
         experiment=args.experiment,
         resume=args.resume,

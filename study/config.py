@@ -120,7 +120,7 @@ def load_rating_model(path: str | Path) -> RatingModel:
     """Read a rating model TOML (``--model ratings.toml``).
 
     The file is either a protocol-style TOML with ``[simulation.model]`` or a
-    bare model (``participant_sd``, ``noise_sd``, ``frame_step``, ``[means...]``
+    bare model (``participant_sd``, ``slope_sd``, ``noise_sd``, ``thresholds``, ``[weights...]``
     at the top level).
     """
     path = Path(path)

@@ -130,12 +130,15 @@ def _responder(args: argparse.Namespace, inputs: StudyInputs, prepared: Prepared
     if not args.simulate:
         return ScreenAnnouncer() if args.announce_screens else Responder()
     from study.config import load_rating_model
-    from study.simulate import check_model_covers
+    from study.observer import load_observer
+    from study.simulate import check_model_covers, default_properties
 
     model = load_rating_model(args.model) if args.model else inputs.protocol.simulation.model
-    check_model_covers(model, prepared.schedule)
+    props = args.properties if args.properties is not None else default_properties(args.clips)
+    observer = load_observer(model, props)
+    check_model_covers(observer, prepared.schedule, props)
     return SimulatedParticipant(
-        model, prepared.schedule.seed, prepared.info, quit_at=args.quit_at, quit_at_clip=args.quit_at_clip
+        observer, prepared.schedule.seed, prepared.info, quit_at=args.quit_at, quit_at_clip=args.quit_at_clip
     )
 
 
@@ -220,7 +223,7 @@ def run_command(args: argparse.Namespace) -> int:
                     use_audio_output(audio)
                 from study.experiment import run_session
 
-                frame_step = args.frame_step or (responder.model.frame_step if args.simulate else 1)
+                frame_step = args.frame_step or (responder.observer.model.frame_step if args.simulate else 1)
                 result = run_session(
                     inputs.config,
                     schedule,

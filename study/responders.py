@@ -1,4 +1,4 @@
-"""Who presses the keys: a real participant, or a simulated one with ratings from the model (plain Python).
+"""Who presses the keys: a real participant, or a simulated one, a model observer (plain Python).
 
 A :class:`Responder` is told which screen is up and answers with the key it
 presses, or None (a real participant presses their own keys).  The window
@@ -14,9 +14,8 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass
 
-from data_schema.simulation import RatingModel
 from study.design import Trial
-from study.ratings import simulated_rating
+from study.observer import Observer
 
 
 @dataclass(frozen=True)
@@ -58,7 +57,7 @@ class ScreenAnnouncer(Responder):
 
 
 class SimulatedParticipant(Responder):
-    """Presses keys like a participant, with ratings from the rating model.
+    """Presses keys like a participant; its ratings are the model observer's (:mod:`study.observer`).
 
     ``quit_at`` / ``quit_at_clip``: press ESC (and confirm with Y) at the n-th
     rating screen / while the n-th clip of this run plays (1-based); for
@@ -67,13 +66,13 @@ class SimulatedParticipant(Responder):
 
     def __init__(
         self,
-        model: RatingModel,
+        observer: Observer,
         seed: int,
         info: ParticipantInfo,
         quit_at: int | None = None,
         quit_at_clip: int | None = None,
     ) -> None:
-        self.model, self.seed, self.info = model, seed, info
+        self.observer, self.seed, self.info = observer, seed, info
         self.quit_at, self.quit_at_clip = quit_at, quit_at_clip
         self.ratings_seen = 0
         self.clips_seen = 0
@@ -85,14 +84,12 @@ class SimulatedParticipant(Responder):
                 return "escape"
             if trial is None:  # practice: not recorded
                 return "4"
-            rating = simulated_rating(
-                self.model,
+            rating = self.observer.rating(
                 self.seed,
                 self.info.exp1_participant,
                 self.info.experiment,
                 trial.trial,
-                trial.condition,
-                trial.emotion,
+                trial.clip_id,
                 question or "",
             )
             # even trials on the keypad: both key sets a participant may use go through the session

@@ -8,13 +8,14 @@ participant's, with the keys pressed by
 :class:`study.responders.SimulatedParticipant`.  The others run the same
 trial loop with the same schedule, store and fsync, headless
 (:mod:`study.headless`), in this process, in milliseconds each; their answers
-are the ones the window would have recorded (the rating model decides, not
-the window).  The protocol and the clips are checked once, here, before any
-session starts (each child skips decoding the clips again).  Without a
-display, one Xvfb server is started for the window children (``Xvfb
--displayfd``: it picks a free display itself, so parallel sessions cannot
-race for one as ``xvfb-run -a`` can) and stopped at the end; with no window
-participants none is needed.
+are the ones the window would have recorded (the model observer decides,
+:mod:`study.observer`, from the clips' properties: ``properties.json``
+beside the clip manifest, or ``--properties``).  The protocol, the clips and
+their properties are checked once, here, before any session starts (each
+child skips decoding the clips again).  Without a display, one Xvfb server
+is started for the window children (``Xvfb -displayfd``: it picks a free
+display itself, so parallel sessions cannot race for one as ``xvfb-run -a``
+can) and stopped at the end; with no window participants none is needed.
 
 Experiment 1: participants ``<prefix>01 ..``, ``female`` of them female
 (chosen by the seed), ages uniform in ``age_range``, groups alternating 1, 2
@@ -39,11 +40,11 @@ from pathlib import Path
 from common.atomic import check_output_folder, output_folder
 from common.errors import ToonfaceError
 from data_schema.responses import read_responses
-from data_schema.simulation import RatingModel
 from data_schema.study import StudyProtocol
 from study.config import load_rating_model
 from study.design import Experiment, Schedule, check_participant_id, expected_answers, participant_rng
 from study.headless import run_headless_session
+from study.observer import Observer, load_observer
 from study.responders import SimulatedParticipant
 from study.session_setup import StudyInputs, default_session, load_inputs, open_store, plan_session
 from study.store import response_path
@@ -89,11 +90,14 @@ class SimulatedPerson:
     group: int
 
 
-def check_model_covers(model: RatingModel, schedule: Schedule) -> None:
-    """Every (condition, emotion, question) the schedule asks has a mean in the model."""
-    for t in schedule.trials:
-        for q in t.questions:
-            model.mean(t.condition, t.emotion, q)
+def check_model_covers(observer: Observer, schedule: Schedule, source: Path | None = None) -> None:
+    """Every clip the schedule shows has the properties the observer weighs (one-line error otherwise)."""
+    observer.check_covers([t.clip_id for t in schedule.trials], source)
+
+
+def default_properties(clips: str | Path) -> Path:
+    """Where the clips' properties are looked for: ``properties.json`` beside the clip manifest."""
+    return Path(clips).parent / "properties.json"
 
 
 def experiment1_people(
@@ -196,6 +200,7 @@ def _child_command(
     model: Path | None,
     resume: bool,
     window_size: tuple[int, int],
+    properties: Path | None = None,
 ) -> list[str]:
     cmd = [sys.executable, "-m", "study", "run", "--simulate", "--skip-clip-decode"]
     cmd += ["--protocol", str(protocol), "--clips", str(clips)]
@@ -206,13 +211,15 @@ def _child_command(
         cmd += ["--exp1-participant", person.participant]
     if model is not None:
         cmd += ["--model", str(model)]
+    if properties is not None:
+        cmd += ["--properties", str(properties)]
     if resume:
         cmd += ["--resume"]
     return cmd
 
 
 def _headless(
-    inputs: StudyInputs, out: Path, person: SimulatedPerson, model: RatingModel, resume: bool
+    inputs: StudyInputs, out: Path, person: SimulatedPerson, observer: Observer, resume: bool
 ) -> None:
     """One simulated session without a window, in this process (``study run --simulate --headless``)."""
     prepared = plan_session(
@@ -228,9 +235,9 @@ def _headless(
     )
     if prepared.complete:
         return
-    check_model_covers(model, prepared.schedule)
+    check_model_covers(observer, prepared.schedule)
     store = open_store(prepared, out, resume)
-    responder = SimulatedParticipant(model, prepared.schedule.seed, prepared.info)
+    responder = SimulatedParticipant(observer, prepared.schedule.seed, prepared.info)
     run_headless_session(inputs.config, prepared.schedule, prepared.info, store, responder)
 
 
@@ -242,6 +249,7 @@ def simulate_participants(
     participants: int | None = None,
     female: int | None = None,
     model: str | Path | None = None,
+    properties: str | Path | None = None,
     jobs: int = 2,
     experiment: Experiment = "unrefined",
     resume: bool = False,
@@ -261,6 +269,9 @@ def simulate_participants(
         How many, and how many female (default: the ``[simulation]`` table).
     model
         Rating model TOML (default: the protocol's ``[simulation.model]``).
+    properties
+        The clips' properties (default: ``properties.json`` beside the clip manifest);
+        a model observer that weighs properties refuses to start without them.
     jobs
         Window sessions run in parallel processes (the headless ones run beside them).
     experiment
@@ -282,6 +293,9 @@ def simulate_participants(
     inputs = load_inputs(protocol, clips, experiment)  # clips decoded once, for every session
     spec = inputs.protocol
     rating_model = load_rating_model(model) if model is not None else spec.simulation.model
+    props_path = Path(properties) if properties is not None else default_properties(clips)
+    observer = load_observer(rating_model, props_path)
+    observer.check_covers([clip.clip_id for clip, _ in inputs.clips.values()], props_path)
     check_output_folder(out)
     if experiment == "unrefined":
         sim = spec.simulation
@@ -317,7 +331,15 @@ def simulate_participants(
 
     def in_window(person: SimulatedPerson, path: Path, env: dict[str, str]) -> str | None:
         cmd = _child_command(
-            protocol, clips, out, person, experiment, model and Path(model), resume, window_size
+            protocol,
+            clips,
+            out,
+            person,
+            experiment,
+            model and Path(model),
+            resume,
+            window_size,
+            props_path if rating_model.properties_used() else None,
         )
         proc = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
         if proc.returncode != 0:
@@ -331,7 +353,7 @@ def simulate_participants(
         failures = []
         for person, path in items:
             try:
-                _headless(inputs, out, person, rating_model, resume)
+                _headless(inputs, out, person, observer, resume)
             except ToonfaceError as exc:
                 failures.append(f"participant {person.participant}: {exc}")
                 continue
@@ -340,6 +362,12 @@ def simulate_participants(
 
     window_items = [(p, path) for p, path in todo if p.participant in windowed]
     headless_items = [(p, path) for p, path in todo if p.participant not in windowed]
+    print(  # the run's first line: what runs, and the -j chosen
+        f"toonface study simulate: {len(todo)} participant(s) of {len(people)} to run, "
+        f"{len(window_items)} in the PsychoPy window and {len(headless_items)} headless, -j {jobs}",
+        file=sys.stderr,
+        flush=True,
+    )
     with output_folder(out) as folder:
         try:
             display = virtual_display() if window_items else contextlib.nullcontext(dict(os.environ))

@@ -1,4 +1,11 @@
-"""Simulated response tables of the paper's design, for tests and benchmarks.
+"""A named test fixture: fixed-means response tables of the paper's design, for the tables' layout.
+
+Not the project's rating model (that is the model observer of
+:mod:`study.observer`, which rates what a clip shows and holds no mean
+rating): this fixture fixes a latent mean per question, condition and
+emotion, shaped like the paper's Table 1, so tests of the analysis and its
+table text have every kind of effect to lay out.  It lives under ``tests/``
+only and is not shipped.
 
 Experiment 1: 18 participants (7 female, 11 male), 5 animation types x 2
 emotions x 2 examples x 3 repetitions; blocks 1-2 ask three questions per

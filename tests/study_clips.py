@@ -110,7 +110,28 @@ def make_clip_set(
     manifest = ClipManifest(clips=entries)
     out = folder / "manifest.json"
     out.write_text(manifest.model_dump_json(by_alias=True, indent=2), encoding="utf-8")
+    write_fixture_properties(manifest, folder / "properties.json")
     return out
+
+
+def write_fixture_properties(manifest: ClipManifest, path: Path) -> Path:
+    """A properties file for the model observer beside a fixture clip set (made-up values, not measured).
+
+    The values step with the clip's place in the manifest, so the simulated
+    ratings differ from clip to clip; a test of what the properties of real
+    clips do measures them (``protocol.clip_properties``).
+    """
+    from data_schema.clip_properties import ClipProperties, PropertiesFile
+
+    clips = []
+    for i, c in enumerate(manifest.clips):
+        props = {"style_distance": 0.3 + 0.05 * (i % 5), "rms_to_mocap": 0.01 * (1 + i % 3),
+                 "log_jitter": -3.0 + 0.2 * (i % 4), "range": 0.2 + 0.03 * (i % 3),
+                 "lr_asymmetry": 0.05, "holds": 0.1 * (i % 2), "motion_energy": 0.01}  # fmt: skip
+        clips.append(ClipProperties(clip_id=c.clip_id, condition=c.condition, emotion=c.emotion,
+                                    example=c.example, sha256=c.sha256, properties=props))  # fmt: skip
+    path.write_text(PropertiesFile(clips=clips).to_json(), encoding="utf-8")
+    return path
 
 
 SHORT_PROTOCOL = """\

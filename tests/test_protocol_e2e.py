@@ -224,6 +224,7 @@ def test_report_is_self_contained_and_complete(quick_run):
     html = (out / "report" / "index.html").read_text()
     md = (out / "report" / "report.md").read_text()
     for text in ("What was simulated", "Table 1", "Table 2", "Figure 2", "Figure 3", "Sphericity",
+                 "model observers", "Model observers, calibration and power", "Power (GG-corrected",
                  "not polished by an animator", "Stimuli", "numpy"):  # fmt: skip
         assert text in html, text
         assert text in md, text

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import itertools
-import statistics
 from collections import Counter
 from pathlib import Path
 
@@ -12,7 +11,6 @@ import pytest
 
 from common.errors import ToonfaceError
 from data_schema.clips import ClipEntry, ClipManifest
-from data_schema.simulation import RatingModel
 from study.config import (
     StudyConfig,
     load_rating_model,
@@ -20,7 +18,6 @@ from study.config import (
     study_protocol_from_dict,
 )
 from study.design import build_schedule, expected_answers, find_clips, write_conditions_csv
-from study.ratings import simulated_rating
 
 CONDITIONS = ["artist", "mocap", "distance", "sax", "hmm"]
 REFINED = ["distance-refined", "hmm-refined"]
@@ -187,7 +184,12 @@ def test_participant_ids_cannot_smuggle_paths(paper_clips, bad):
             "block 1",
         ),
         ({"simulation": {"participants": 5, "female": 6}}, "female"),
-        ({"simulation": {"model": {"means": {"artist": {"anger": {"appealing": 9.0}}}}}}, "1..7"),
+        (
+            {"simulation": {"model": {"weights": {"appealing": {"smoothness": 1.0}}}}},
+            "cannot measure 'smoothness'",
+        ),
+        ({"simulation": {"model": {"thresholds": [0, 1, 2, 2, 3, 4]}}}, "increasing"),
+        ({"simulation": {"model": {"thresholds": [0, 1, 2]}}}, "needs 6"),
         ({"simulation": {"model": {"noise": 1}}}, "noise"),
         ({"seed": "x"}, "seed"),
     ],
@@ -222,37 +224,16 @@ def test_load_from_toml_checks_other_tables_as_protocol_run_does(tmp_path):
     assert load_rating_model(model).noise_sd == 0.0
 
 
-def test_paper_appeal_means_and_rankings_are_the_defaults():
+def test_the_default_model_holds_no_rating_means():
+    """The model observer's defaults are weights on clip properties, never a rating per condition."""
+    from data_schema.clip_properties import PROPERTY_NAMES
+    from data_schema.simulation import RatingModel
+
     m = RatingModel()
-    appeal = {c: m.mean(c, "anger", "appealing") for c in CONDITIONS}
-    assert appeal == {"artist": 5.25, "mocap": 4.49, "distance": 4.2, "sax": 3.55, "hmm": 3.67}
-    for c in CONDITIONS:
-        assert m.mean(c, "happiness", "appealing") == appeal[c]
-        assert m.mean("artist", "happiness", "cartoony") > m.mean(c, "happiness", "cartoony") or c == "artist"
-    assert m.mean("hmm", "anger", "expressive") > m.mean("distance", "anger", "expressive")
-    for c in ("distance", "sax", "hmm"):
-        assert m.mean("mocap", "happiness", "message") > m.mean(c, "happiness", "message")
-
-
-def test_simulated_ratings_recover_the_model_means():
-    model = RatingModel()
-    people = [f"S{i:03d}" for i in range(300)]
-    means = {}
-    for cond in CONDITIONS:
-        ratings = [
-            simulated_rating(model, 3, p, "unrefined", t, cond, "anger", "appealing")
-            for p in people
-            for t in (1, 2)
-        ]
-        assert set(ratings) <= set(range(1, 8))
-        means[cond] = statistics.fmean(ratings)
-    for cond in CONDITIONS:
-        # rounding and clipping shrink towards 4 a little; 600 answers: se ~ 0.06
-        assert abs(means[cond] - model.mean(cond, "anger", "appealing")) < 0.3
-    assert sorted(means, key=means.get, reverse=True)[:3] == ["artist", "mocap", "distance"]
-    # a person's answers are reproducible and their intercept is shared across experiments
-    a = simulated_rating(model, 3, "S001", "unrefined", 5, "hmm", "anger", "cartoony")
-    assert a == simulated_rating(model, 3, "S001", "unrefined", 5, "hmm", "anger", "cartoony")
+    assert set(m.weights) == {"expressive", "appealing", "cartoony", "message"}
+    assert set(m.properties_used()) <= set(PROPERTY_NAMES)
+    keys = set(m.model_dump()) | {k for per in m.weights.values() for k in per} | set(m.intercepts)
+    assert not keys & {*CONDITIONS, *REFINED, "anger", "happiness"}
 
 
 def test_schedule_cli_writes_the_conditions_file(paper_clips, tmp_path, capsys):

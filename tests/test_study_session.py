@@ -20,7 +20,8 @@ from data_schema.clips import load_clip_manifest
 from data_schema.responses import RESPONSE_COLUMNS, read_responses
 from study.config import load_study_config
 from study.design import build_schedule, find_clips
-from study.ratings import simulated_rating
+from study.observer import load_observer
+from study.simulate import default_properties
 from tests.study_clips import make_clip_set, write_short_protocol
 
 pytestmark = pytest.mark.display
@@ -58,13 +59,13 @@ def expected_rows(protocol, manifest, participant, group, experiment="unrefined"
     m, base = load_clip_manifest(manifest)
     clips = find_clips(spec.study, m, base, experiment)
     schedule = build_schedule(spec.study, clips, participant, group, experiment)
+    observer = load_observer(spec.simulation.model, default_properties(manifest))
     rows = []
     for t in schedule.trials:
         for q in t.questions:
-            rating = simulated_rating(
-                spec.simulation.model, spec.study.resolved_seed(), exp1 or participant, experiment,
-                t.trial, t.condition, t.emotion, q,
-            )  # fmt: skip
+            rating = observer.rating(
+                spec.study.resolved_seed(), exp1 or participant, experiment, t.trial, t.clip_id, q
+            )
             rows.append(
                 (t.block, t.trial, t.repetition, t.clip_id, t.condition, t.emotion, t.example, q, rating)
             )
