@@ -80,8 +80,19 @@ def summary_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
+def _apart(a: float, b: float) -> tuple[str, str]:
+    """``a`` and ``b`` with three decimals, or as many more (up to five) as it takes to tell them apart."""
+    for d in (3, 4, 5):
+        if f"{a:.{d}f}" != f"{b:.{d}f}":
+            break
+    return f"{a:.{d}f}", f"{b:.{d}f}"
+
+
 def verdicts(summary: Sequence[dict[str, Any]]) -> list[str]:
-    """One sentence per matcher: which output is closest to the library at its key count, at what RMS."""
+    """One sentence per matcher: which output is closest to the library at its key count, at what RMS.
+
+    Two distances that round alike are printed with the decimals that tell them apart
+    (``tests/test_protocol_comparison.py``)."""
     out = []
     for g in dict.fromkeys(r["group"] for r in summary):
         sel = [r for r in summary if r["group"] == g]
@@ -91,16 +102,19 @@ def verdicts(summary: Sequence[dict[str, Any]]) -> list[str]:
         if best is mine:
             cost = f"; its RMS is {mine['rms'] / dec['rms']:.1f}x Decimate's" if dec and dec["rms"] else ""
             others = min((r for r in sel if r is not mine), key=lambda r: r["style_distance"], default=None)
-            beside = f", ahead of {others['method']} ({others['style_distance']:.3f})" if others else ""
+            near = others["style_distance"] if others else mine["style_distance"]
+            m, o = _apart(mine["style_distance"], near)
+            beside = f", ahead of {others['method']} ({o})" if others else ""
             out.append(
                 f"At {g}'s key count ({mine['keys']:.0f} keys a take), {g} itself is closest to the library "
-                f"(style distance {mine['style_distance']:.3f}{beside}){cost}."
+                f"(style distance {m}{beside}){cost}."
             )
         else:
+            b, m = _apart(best["style_distance"], mine["style_distance"])
             out.append(
                 f"At {g}'s key count ({mine['keys']:.0f} keys a take), {best['method']} is closer to the "
-                f"library than {g} (style distance {best['style_distance']:.3f} against "
-                f"{mine['style_distance']:.3f}), at RMS {best['rms']:.4f} against {g}'s {mine['rms']:.4f}."
+                f"library than {g} (style distance {b} against {m}), at RMS {best['rms']:.4f} against "
+                f"{g}'s {mine['rms']:.4f}."
             )
     return out
 

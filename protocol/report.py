@@ -91,7 +91,10 @@ def _simulated(ctx: RunContext, polish: dict[str, Any], audio: list[dict[str, An
         f"({sim.female} female, {sim.participants - sim.female} male) in experiment 1 and "
         f"{sim.refined_participants} of them ({sim.refined_female} female, "
         f"{sim.refined_participants - sim.refined_female} male) in experiment 2, each running the real "
-        "PsychoPy experiment (window, clip playback, trial order, response files) with emulated key presses. "
+        "experiment code (schedule, trial order, response files written as each answer is given); "
+        + ("one per group" if sim.window_participants is None else str(sim.window_participants))
+        + " of each experiment through the real PsychoPy window (clip playback, emulated key presses), "
+        "the others the same trial loop headless ([simulation] window_participants). "
         "They are model observers: each rating is computed from measured properties of the clip on "
         "screen (style distance to the artist library, RMS to the clip's mocap, jitter, range of "
         "expression, L/R asymmetry, holds, motion energy of the rendered frames; study/properties.json) "
@@ -223,7 +226,8 @@ def _figure3_section(ctx: RunContext) -> Section:
         "instead at the same key count, in the same run: bridge (the pipeline with matching off, its gap "
         "tolerance tuned to the key count), Blender's Graph Editor Decimate and the Cartoon Animation "
         "Filter followed by Decimate. Style distance is measured against "
-        f"{', '.join(Path(x).name for x in doc['library'])} (0 = the library's own key statistics, "
+        f"{', '.join(x.strip('<>') if x.startswith('<') else Path(x).name for x in doc['library'])} "
+        "(0 = the library's own key statistics, "
         "stylize/style.py); means over the mocap takes."
     )
     head = ["at the keys of", "method", "keys", "rms", "max dev", "style distance", "coverage", "L/R asym."]
