@@ -17,6 +17,7 @@ cluster whose workers cannot see the driver's folders.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 from pathlib import Path, PurePosixPath
@@ -30,8 +31,12 @@ PACKAGES = ("common", "curves", "data_schema", "render")  # what the Blender chi
 REPO = Path(__file__).resolve().parents[1]
 
 
+@functools.cache
 def code_digest(root: Path = REPO) -> str:
-    """SHA-256 of the source of the packages a render worker runs (driver and worker must agree)."""
+    """SHA-256 of the source of the packages a render worker runs (driver and worker must agree).
+
+    Read once a process: the driver sends it with every batch, a worker checks every batch
+    against it, and the code a process runs is what it imported, not what is on disk later."""
     h = hashlib.sha256()
     for pkg in PACKAGES:
         for f in sorted((root / pkg).rglob("*.py")):

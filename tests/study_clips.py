@@ -7,11 +7,13 @@ test can tell which frame is on the screen and that it is not upside down.
 from __future__ import annotations
 
 import hashlib
+import os
 import subprocess
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from common.errors import ToonfaceError
 from data_schema.clips import ClipEntry, ClipManifest
@@ -189,6 +191,19 @@ def write_short_protocol(
     )
     path.write_text(text, encoding="utf-8")
     return path
+
+
+def display_kit(
+    factory, name: str, conditions: Sequence[str] = ("artist", "hmm"), practice: bool = False
+) -> tuple[Path, Path, Path]:
+    """(folder, protocol, clip manifest) of a display test module: 8-frame clips of ``conditions`` and
+    the short protocol; skips the module when there is no display (run under xvfb-run)."""
+    if not os.environ.get("DISPLAY"):
+        pytest.skip("no display (run under xvfb-run)")
+    root = factory.mktemp(name)
+    manifest = make_clip_set(root / "clips", list(conditions), frames=8, fps=24.0)
+    protocol = write_short_protocol(root / "protocol.toml", practice=practice)
+    return root, protocol, manifest
 
 
 # ALSA configurations for tests (ALSA_CONFIG_PATH replaces the system's): a null output device

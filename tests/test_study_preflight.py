@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 from data_schema.responses import read_responses
-from tests.study_clips import alsa_env, make_clip_set, unprivileged, write_short_protocol
+from tests.study_clips import alsa_env, display_kit, unprivileged
 
 pytestmark = pytest.mark.display
 REPO = Path(__file__).resolve().parents[1]
@@ -26,12 +26,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="module")
 def kit(tmp_path_factory):
-    if not os.environ.get("DISPLAY"):
-        pytest.skip("no display (run under xvfb-run)")
-    root = tmp_path_factory.mktemp("preflight")
-    manifest = make_clip_set(root / "clips", ["artist", "hmm"], frames=8, fps=24.0)
-    protocol = write_short_protocol(root / "protocol.toml", practice=False)
-    return root, protocol, manifest
+    return display_kit(tmp_path_factory, "preflight")
 
 
 def study(*args: str, env: dict | None = None, as_user: bool = False) -> subprocess.CompletedProcess:

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from data_schema.responses import RESPONSE_COLUMNS, read_responses
-from tests.study_clips import make_clip_set, write_short_protocol
+from tests.study_clips import display_kit
 from tests.test_study_session import expected_rows, observed_rows
 
 pytestmark = pytest.mark.display
@@ -24,12 +24,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="module")
 def kit(tmp_path_factory):
-    if not os.environ.get("DISPLAY"):
-        pytest.skip("no display (run under xvfb-run)")
-    root = tmp_path_factory.mktemp("resume")
-    manifest = make_clip_set(root / "clips", ["artist", "hmm"], frames=8, fps=24.0)
-    protocol = write_short_protocol(root / "protocol.toml", practice=False)
-    return root, protocol, manifest
+    return display_kit(tmp_path_factory, "resume")
 
 
 def study(*args: str, env: dict | None = None) -> subprocess.CompletedProcess:

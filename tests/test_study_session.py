@@ -22,7 +22,7 @@ from study.config import load_study_config
 from study.design import build_schedule, find_clips
 from study.observer import load_observer
 from study.simulate import default_properties
-from tests.study_clips import make_clip_set, write_short_protocol
+from tests.study_clips import display_kit, make_clip_set, write_short_protocol
 
 pytestmark = pytest.mark.display
 REPO = Path(__file__).resolve().parents[1]
@@ -30,12 +30,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="module")
 def setup(tmp_path_factory):
-    if not os.environ.get("DISPLAY"):
-        pytest.skip("no display (run under xvfb-run)")
-    root = tmp_path_factory.mktemp("session")
-    manifest = make_clip_set(root / "clips", ["artist", "hmm", "hmm-refined"], frames=8, fps=24.0)
-    protocol = write_short_protocol(root / "protocol.toml")
-    return root, protocol, manifest
+    return display_kit(tmp_path_factory, "session", ["artist", "hmm", "hmm-refined"], practice=True)
 
 
 def study(*args: str, check: bool = True, env: dict | None = None) -> subprocess.CompletedProcess:
