@@ -65,18 +65,14 @@ def load_responses(paths: str | Path | Iterable[str | Path]) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True)
 
 
-# how data_schema.responses.read_responses reads a file (ids stay text: "007" is not 7)
-_READ_DTYPES = {"participant": str, "exp1_participant": str, "clip_id": str}
-
-
 def _read_together(files: list[Path]) -> pd.DataFrame | None:
     """The files read as :func:`read_responses` reads them and validated as one table, or None."""
-    from data_schema.responses import RESPONSE_COLUMNS, validate_responses
+    from data_schema.responses import RESPONSE_COLUMNS, RESPONSE_READ_DTYPES, validate_responses
 
     raws = []
     for f in files:
         try:
-            df = pd.read_csv(f, dtype=_READ_DTYPES)
+            df = pd.read_csv(f, dtype=RESPONSE_READ_DTYPES)
         except (OSError, ValueError, UnicodeDecodeError):  # pandas' parser errors are ValueErrors
             return None
         if list(df.columns) != list(RESPONSE_COLUMNS) or df.empty:

@@ -40,6 +40,9 @@ RESPONSE_COLUMNS: tuple[str, ...] = (
 
 QUESTIONS: tuple[str, ...] = QUESTION_IDS
 
+# how every reader of a response CSV reads it: ids stay text ("007" is not 7)
+RESPONSE_READ_DTYPES: dict[str, type] = {"participant": str, "exp1_participant": str, "clip_id": str}
+
 RESPONSE_SCHEMA = pa.DataFrameSchema(
     {
         "participant": pa.Column(str, pa.Check.str_matches(r"^[A-Za-z0-9-]+$")),
@@ -133,7 +136,7 @@ def read_responses(path: str | Path) -> pd.DataFrame:
     """Read one response CSV and validate it."""
     path = Path(path)
     try:
-        df = pd.read_csv(path, dtype={"participant": str, "exp1_participant": str, "clip_id": str})
+        df = pd.read_csv(path, dtype=RESPONSE_READ_DTYPES)
     except FileNotFoundError:
         raise ToonfaceError("response file not found", path=path) from None
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:

@@ -84,7 +84,7 @@ def measure_clip(
     if not chans:
         raise ToonfaceError("the clip's take has none of the stylized channels")
     if seconds is None:
-        seconds = np.arange(round(take.end - take.start) + 1, dtype=float) / take.fps
+        seconds = clip_seconds(round(take.end - take.start) + 1, take.fps)
     v = _sampled(take, chans, seconds)
     d2 = np.concatenate([np.diff(x, 2) for x in v.values() if x.size >= 3] or [np.zeros(1)])
     pairs = [p for p in auto_groups(chans) if len(p) == 2]

@@ -29,7 +29,7 @@ import argparse
 import json
 import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -146,17 +146,22 @@ def _p(eff: BatchEffect, correction: Correction) -> NDArray[np.float64]:
     return eff.p_gg if correction == "gg" else eff.p
 
 
-def _rows(
-    pvals: dict[tuple[str, str], list[NDArray[np.float64]]], n: int, alpha: float
+def _power_rows(
+    design: PowerDesign,
+    counts: Sequence[int],
+    reps: int,
+    pvalues: Callable[[int], dict[tuple[str, str], NDArray[np.float64]]],
 ) -> list[dict[str, Any]]:
+    """One row per (question, effect) and participant count from ``pvalues(n)``'s rejection rates."""
+    _check(design, counts, reps)
     out = []
-    for (q, effect), ps in pvals.items():
-        p = np.concatenate(ps)
-        power = float(np.mean(p < alpha))
-        out.append(
-            {"question": q, "effect": effect, "participants": n, "power": power,
-             "mc_se": math.sqrt(power * (1 - power) / p.size)}
-        )  # fmt: skip
+    for n in counts:
+        for (q, effect), p in pvalues(n).items():
+            power = float(np.mean(p < design.alpha))
+            out.append(
+                {"question": q, "effect": effect, "participants": n, "power": power,
+                 "mc_se": math.sqrt(power * (1 - power) / p.size)}
+            )  # fmt: skip
     return out
 
 
@@ -193,12 +198,7 @@ def observer_power(
     seed: int = 0,
 ) -> list[dict[str, Any]]:
     """Power of every effect of every question, for each participant count (model observers, real clips)."""
-    _check(design, counts, reps)
-    out = []
-    for n in counts:
-        pv = observer_pvalues(design, model, z, n, reps, seed)
-        out += _rows({k: [v] for k, v in pv.items()}, n, design.alpha)
-    return out
+    return _power_rows(design, counts, reps, lambda n: observer_pvalues(design, model, z, n, reps, seed))
 
 
 def cell_means_pvalues(
@@ -236,12 +236,12 @@ def cell_means_power(
     seed: int = 0,
 ) -> list[dict[str, Any]]:
     """Power of every effect from given cell means (``itertools.product`` order of the within levels)."""
-    _check(design, counts, reps)
-    out = []
-    for n in counts:
+
+    def pvalues(n: int) -> dict[tuple[str, str], NDArray[np.float64]]:
         pv = cell_means_pvalues(design, np.asarray(means, float), sd, corr, n, reps, seed)
-        out += _rows({("given", k): [v] for k, v in pv.items()}, n, design.alpha)
-    return out
+        return {("given", k): v for k, v in pv.items()}
+
+    return _power_rows(design, counts, reps, pvalues)
 
 
 def null_calibration(

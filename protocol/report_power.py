@@ -26,7 +26,6 @@ from common.atomic import atomic_path, atomic_write
 from data_schema.clip_properties import PropertiesFile, load_properties
 from data_schema.protocol import ProtocolConfig
 from data_schema.simulation import RatingModel
-from protocol.power import design_from_config, null_calibration, observer_power, observer_z, power_plot
 from protocol.report_html import Section
 
 __all__ = ["COUNTS", "observer_words", "power_section", "same_clip"]
@@ -69,6 +68,11 @@ def same_clip(props: PropertiesFile) -> PropertiesFile:
     )
 
 
+def _pooled(pv: dict[tuple[str, str], np.ndarray], effect: str) -> np.ndarray:
+    """One effect's p values of every question, end to end."""
+    return np.concatenate([v for (_, e), v in pv.items() if e == effect])
+
+
 def _calibration_figure(pv: dict[str, dict[tuple[str, str], np.ndarray]], path: Path, title: str) -> None:
     import matplotlib
 
@@ -81,7 +85,7 @@ def _calibration_figure(pv: dict[str, dict[tuple[str, str], np.ndarray]], path: 
         axes, (("none", "uncorrected F"), ("gg", "Greenhouse-Geisser")), strict=True
     ):
         for effect, colour in (("condition", "C0"), ("emotion", "C1"), ("sex", "C2")):
-            ps = np.concatenate([v for (q, e), v in pv[corr].items() if e == effect])
+            ps = _pooled(pv[corr], effect)
             ax.plot(alphas, [np.mean(ps < a) for a in alphas], color=colour, label=effect)
         ax.plot([0, 0.2], [0, 0.2], color="grey", lw=0.8, ls=":")
         ax.axvline(0.05, color="grey", lw=0.6, ls="--")
@@ -101,6 +105,10 @@ def _calibration_figure(pv: dict[str, dict[tuple[str, str], np.ndarray]], path: 
 
 def power_section(config: ProtocolConfig, properties: Path, work: Path, reps: int = 1000) -> Section:
     """The section (module docstring); figures and ``power.json`` go to ``work``."""
+    # the simulation brings pandas and scipy.stats: imported by the report stage, not by every
+    # `toonface protocol` command (protocol.pipeline imports this module)
+    from protocol.power import design_from_config, null_calibration, observer_power, observer_z, power_plot
+
     s = Section("Model observers, calibration and power", "power")
     model = config.simulation.model
     s.note(
@@ -131,13 +139,11 @@ def power_section(config: ProtocolConfig, properties: Path, work: Path, reps: in
         ["effect", "studies", "rejected at .05, uncorrected (mean over the questions)", "rejected at .05, GG"]
     ]
     for effect in ("condition", "emotion", "sex", "condition:emotion", "sex:condition"):
-        a = np.concatenate([v for (q, e), v in pv["none"].items() if e == effect])
-        b = np.concatenate([v for (q, e), v in pv["gg"].items() if e == effect])
+        a = _pooled(pv["none"], effect)
+        b = _pooled(pv["gg"], effect)
         se = np.sqrt(0.05 * 0.95 / reps)  # the questions share their participants: count studies, not tests
         rows.append([effect, reps, f"{np.mean(a < 0.05):.3f} (+/- {2 * se:.3f})", f"{np.mean(b < 0.05):.3f}"])
-    gg_condition = float(
-        np.mean(np.concatenate([v for (q, e), v in pv["gg"].items() if e == "condition"]) < 0.05)
-    )
+    gg_condition = float(np.mean(_pooled(pv["gg"], "condition") < 0.05))
     s.p(
         f"Calibration: {reps} simulated studies of this design ({n} participants, "
         f"{round(design.share * n)} female; {' x '.join(f'{len(v)} {k}' for k, v in design.within.items())} "

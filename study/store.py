@@ -40,7 +40,7 @@ import pandas as pd
 
 from common.atomic import atomic_write
 from common.errors import ToonfaceError
-from data_schema.responses import RESPONSE_COLUMNS, validate_responses
+from data_schema.responses import RESPONSE_COLUMNS, RESPONSE_READ_DTYPES, validate_responses
 
 VARIABLE_DESCRIPTIONS: dict[str, str] = {
     "participant": "participant id (letters, digits, dashes)",
@@ -108,9 +108,7 @@ def read_answers(path: Path) -> pd.DataFrame:
             raise ToonfaceError(f"not a response table (header {header[:80]!r})", path=path)
         return empty
     try:
-        df = pd.read_csv(
-            io.BytesIO(data), dtype={"participant": str, "exp1_participant": str, "clip_id": str}
-        )
+        df = pd.read_csv(io.BytesIO(data), dtype=RESPONSE_READ_DTYPES)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise ToonfaceError(f"cannot resume: not a readable CSV ({exc})", path=path) from None
     if tuple(df.columns) != RESPONSE_COLUMNS:
