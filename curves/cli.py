@@ -19,7 +19,7 @@ from typing import Any
 from common.cli import Parser
 from common.errors import ToonfaceError
 from curves.model import Take
-from curves.options import add_reader_options, read_with_options
+from curves.options import add_reader_options, add_writer_options, read_with_options, writer_options
 
 __all__ = ["main", "stored_keys", "take_summary"]
 
@@ -135,13 +135,7 @@ def _convert(args: argparse.Namespace) -> int:
     from curves.formats import WRITE_EXTENSIONS, write_take
 
     out = _check_output(args.out, WRITE_EXTENSIONS, "curve format")
-    kw: dict[str, Any] = {}
-    if args.node is not None:
-        from curves.formats.maya_write import check_node
-
-        if out.suffix.lower() != ".anim":
-            raise ToonfaceError("--node applies to Maya .anim output only", path=out)
-        kw["node"] = check_node(args.node, out)  # before reading anything
+    kw = writer_options(out, args.node)  # before reading anything
     take = read_with_options(args.input, args)
     write_take(take, out, **kw)
     print(f"{args.input} -> {out}: {len(take.curves)} channels, {take.key_count} keys at {take.fps:g} fps")
@@ -174,7 +168,7 @@ def _curves_parser() -> Parser:
     conv = sub.add_parser("convert", help="convert between formats (by extension)")
     conv.add_argument("input")
     conv.add_argument("out")
-    conv.add_argument("--node", help="Maya .anim: the node every curve is addressed to (default: the rig)")
+    add_writer_options(conv)
     add_reader_options(conv)
     plot = sub.add_parser("plot", help="plot curves with their keys and handles (PNG/SVG/PDF)")
     plot.add_argument("files", nargs="+", help="one or more curve files, overlaid")

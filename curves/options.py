@@ -2,8 +2,10 @@
 
 ``toonface curves info|convert|plot`` and ``toonface stylize --take`` add them
 with :func:`add_reader_options` and read with :func:`read_with_options`;
-``tests/test_curves_cli.py`` checks that an option a format cannot use is a
-one-line error naming the file.
+``toonface curves convert`` and ``toonface stylize --out`` add the writer
+option ``--node`` with :func:`add_writer_options` and check it with
+:func:`writer_options`.  ``tests/test_curves_cli.py`` checks that an option a
+format cannot use is a one-line error naming the file.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from typing import Any
 from common.errors import ToonfaceError
 from curves.model import Take
 
-__all__ = ["add_reader_options", "read_with_options"]
+__all__ = ["add_reader_options", "add_writer_options", "read_with_options", "writer_options"]
 
 
 def add_reader_options(p: argparse.ArgumentParser) -> None:
@@ -49,3 +51,20 @@ def read_with_options(path: str | Path, args: argparse.Namespace) -> Take:
             raise ToonfaceError("--subframes applies to Live Link CSV files only", path=p)
         kw["subframes"] = True
     return read_take(p, **kw)
+
+
+def add_writer_options(p: argparse.ArgumentParser) -> None:
+    """Add the writer option ``--node`` to ``p``."""
+    p.add_argument("--node", help="Maya .anim: the node every curve is addressed to (default: the rig)")
+
+
+def writer_options(out: str | Path, node: str | None) -> dict[str, Any]:
+    """The keywords of ``write_take(take, out, ...)`` for ``--node``, checked before anything is read:
+    ``--node`` on another format than Maya .anim, or a name Maya cannot take, is an error."""
+    if node is None:
+        return {}
+    from curves.formats.maya_write import check_node
+
+    if Path(out).suffix.lower() != ".anim":
+        raise ToonfaceError("--node applies to Maya .anim output only", path=out)
+    return {"node": check_node(node, out)}

@@ -17,7 +17,7 @@ from pathlib import Path
 from common.atomic import atomic_write, check_output_folder
 from common.cli import Parser, default_jobs
 from common.errors import ToonfaceError
-from curves.options import add_reader_options, read_with_options
+from curves.options import add_reader_options, add_writer_options, read_with_options, writer_options
 from data_schema.names import METHODS
 from data_schema.report import Report
 from stylize.params import Params
@@ -59,7 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
         "Graph Editor Decimate; cartoon: the Cartoon Animation Filter, then Decimate)",
     )
     ap.add_argument("--out", required=True, help="the stylized take (format by extension)")
-    ap.add_argument("--node", help="Maya .anim: the node every curve is addressed to (default: the rig)")
+    add_writer_options(ap)
     ap.add_argument("--report", help="write the report JSON here")
     ap.add_argument("--plot", help="write a before/after PNG here")
     ap.add_argument(
@@ -207,13 +207,7 @@ def main(argv: list[str] | None = None) -> int:
         raise ToonfaceError(f"cannot write this format (use {', '.join(WRITE_EXTENSIONS)})", path=args.out)
     if args.plot and Path(args.plot).suffix.lower() != ".png":
         raise ToonfaceError("--plot writes a PNG", path=args.plot)
-    write_kw = {}
-    if args.node is not None:
-        from curves.formats.maya_write import check_node
-
-        if Path(args.out).suffix.lower() != ".anim":
-            raise ToonfaceError("--node applies to Maya .anim output only", path=args.out)
-        write_kw["node"] = check_node(args.node, args.out)
+    write_kw = writer_options(args.out, args.node)
     params = {f.name: getattr(args, f.name) for f in dataclasses.fields(Params) if hasattr(args, f.name)}
     couple = list(Params().couple) if args.couple is None else [c for c in args.couple if c.lower() != "none"]
     params["couple"] = tuple(couple)

@@ -158,14 +158,13 @@ def polish_curve(curve: Curve, params: PolishConfig, bounds: tuple[float, float]
         return curve.copy()
     dense = curve.evaluate(np.arange(np.floor(curve.start), np.ceil(curve.end) + 1))
     rest = float(np.median(dense))
-    lo, hi = value_bounds(curve) if bounds is None else bounds
     c = Curve(curve.name, merge_crowded(curve.keys, params.min_gap_frames))
     c = simplify(c, params.simplify_tolerance)
     keys = exaggerate(c.keys, params.exaggeration, rest)
     if params.flatten_extremes:
         keys = flatten_extremes(keys)
     if params.value_range is not None:
-        keys = clamp(keys, lo, hi)
+        keys = clamp(keys, *(value_bounds(curve) if bounds is None else bounds))
     return Curve(curve.name, keys)
 
 

@@ -235,13 +235,31 @@ def _rest(path: Path, where: str, x: Any) -> str | float:
     return _choice(path, where, "rest (or a number)", x, RESTS)
 
 
+def _name(path: Path, where: str, raw: dict, key: str) -> str | None:
+    """A rule's ``key`` (``layer``/``node``: a name), given exactly when ``key_match`` (a regex) is not."""
+    if (key in raw) == (f"{key}_match" in raw):
+        raise _err(path, f"{where}: give exactly one of {key} (a name) and {key}_match (a regex)")
+    name = raw.get(key)
+    if name is not None and (not isinstance(name, str) or not name.strip()):
+        raise _err(path, f"{where}: {key} must be a non-empty string")
+    return name
+
+
+def _shaping(path: Path, where: str, raw: dict) -> dict[str, Any]:
+    """The keys shared by Lottie and Flare rules that shape the mapped values (checked in this order)."""
+    return {
+        "relative": _choice(path, where, "relative", raw.get("relative", "none"), RELATIVE),
+        "rest": _rest(path, where, raw.get("rest", "first")),
+        "scale": _number(path, where, "scale", raw.get("scale", 1.0)),
+        "offset": _number(path, where, "offset", raw.get("offset", 0.0)),
+        "invert": _flag(path, where, "invert", raw.get("invert", False)),
+        "clamp": _flag(path, where, "clamp", raw.get("clamp", True)),
+    }
+
+
 def _flare_rule(path: Path, i: int, raw: dict, channel: str, where: str) -> Rule:
     feature = _choice(path, where, "feature (a Flare property)", raw.get("feature"), FLARE_FEATURES)
-    if ("node" in raw) == ("node_match" in raw):
-        raise _err(path, f"{where}: give exactly one of node (a name) and node_match (a regex)")
-    node = raw.get("node")
-    if node is not None and (not isinstance(node, str) or not node.strip()):
-        raise _err(path, f"{where}: node must be a non-empty string")
+    node = _name(path, where, raw, "node")
     files = raw.get("files")
     if files is not None and (not isinstance(files, str) or not files):
         raise _err(path, f"{where}: files must be a non-empty glob on the file stem")
@@ -251,12 +269,7 @@ def _flare_rule(path: Path, i: int, raw: dict, channel: str, where: str) -> Rule
         feature=feature,
         layer=node,
         layer_match=_regex(path, where, "node_match", raw["node_match"]) if "node_match" in raw else None,
-        relative=_choice(path, where, "relative", raw.get("relative", "none"), RELATIVE),
-        rest=_rest(path, where, raw.get("rest", "first")),
-        scale=_number(path, where, "scale", raw.get("scale", 1.0)),
-        offset=_number(path, where, "offset", raw.get("offset", 0.0)),
-        invert=_flag(path, where, "invert", raw.get("invert", False)),
-        clamp=_flag(path, where, "clamp", raw.get("clamp", True)),
+        **_shaping(path, where, raw),
         files=files,
     )
 
@@ -280,11 +293,7 @@ def _rule(
     if source == "flare":
         return _flare_rule(path, i, raw, channel, where)
     feature = _choice(path, where, "feature", raw.get("feature"), FEATURES)
-    if ("layer" in raw) == ("layer_match" in raw):
-        raise _err(path, f"{where}: give exactly one of layer (a name) and layer_match (a regex)")
-    layer = raw.get("layer")
-    if layer is not None and (not isinstance(layer, str) or not layer.strip()):
-        raise _err(path, f"{where}: layer must be a non-empty string")
+    layer = _name(path, where, raw, "layer")
     pick = _choice(path, where, "pick", raw.get("pick", "first"), PICKS)
     if feature in TRANSFORM_FEATURES and pick != "first":
         raise _err(path, f"{where}: pick {pick!r} applies to path features only")
@@ -311,12 +320,7 @@ def _rule(
         path=glob,
         pick=pick,
         pool=_flag(path, where, "pool", raw.get("pool", False)),
-        relative=_choice(path, where, "relative", raw.get("relative", "none"), RELATIVE),
-        rest=_rest(path, where, raw.get("rest", "first")),
-        scale=_number(path, where, "scale", raw.get("scale", 1.0)),
-        offset=_number(path, where, "offset", raw.get("offset", 0.0)),
-        invert=_flag(path, where, "invert", raw.get("invert", False)),
-        clamp=_flag(path, where, "clamp", raw.get("clamp", True)),
+        **_shaping(path, where, raw),
         when=when,
     )
 

@@ -17,6 +17,8 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from stylize.matchers._sax_kernel import _paa_word
+
 
 @numba.njit(cache=True)
 def run_ends(free: NDArray[np.bool_], n: int) -> NDArray[np.int64]:
@@ -125,28 +127,6 @@ def _znorm(x: NDArray[np.float64], flat: float, out: NDArray[np.float64]) -> Non
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _word(z: NDArray[np.float64], w: int, bp: NDArray[np.float64], word: NDArray[np.int64]) -> None:
-    """The SAX word of a z-normalised series: PAA of ``w`` equal fractional cells, then symbols."""
-    m = z.size
-    c = np.empty(m + 1)
-    c[0] = 0.0
-    for i in range(m):
-        c[i + 1] = c[i] + z[i]
-    prev = 0.0
-    for k in range(w + 1):
-        pos = k * (m / w)
-        j = min(math.floor(pos), m - 1)
-        cum = c[j] + (pos - j) * z[j]
-        if k:
-            v = (cum - prev) * (w / m)
-            s = 0
-            for b in range(bp.size):
-                s += 0 if v < bp[b] else 1
-            word[k - 1] = s
-        prev = cum
-
-
-@numba.njit(cache=True, error_model="numpy")
 def whole_sax(
     p: NDArray[np.float64],
     flat: NDArray[np.float64],
@@ -183,8 +163,8 @@ def whole_sax(
             d = zw[i] - zq[i]
             s += d * d
         exact[c] = math.sqrt(s / m)
-        _word(zq[:m], w, bp, wq)
-        _word(zw[:m], w, bp, ww)
+        _paa_word(zq, m, w, bp, wq)
+        _paa_word(zw, m, w, bp, ww)
         t = 0.0
         for k in range(w):
             t += sq_table[wq[k], ww[k]]

@@ -49,6 +49,30 @@ def _symbol(v: float, bp: NDArray[np.float64]) -> int:
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _paa_word(
+    z: NDArray[np.float64], m: int, w: int, bp: NDArray[np.float64], word: NDArray[np.int64]
+) -> None:
+    """The SAX word of ``z[:m]`` (z-normalised) into ``word``: PAA of ``w`` equal fractional cells
+    (``sax_words.paa_rows`` of one row: its running sum read at the cell edges), then symbols."""
+    # running sum of z with a leading zero, read at the PAA cell edges
+    c = np.empty(m + 1)
+    c[0] = 0.0
+    c[1] = z[0]
+    for k in range(1, m):
+        c[k + 1] = c[k] + z[k]
+    step = m / w
+    scale = w / m
+    prev = 0.0
+    for k in range(w + 1):
+        pos = k * step
+        j = min(math.floor(pos), m - 1)
+        cum = c[j] + (pos - j) * z[j]
+        if k:
+            word[k - 1] = _symbol((cum - prev) * scale, bp)
+        prev = cum
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _window_words(
     p: NDArray[np.float64],
     c: NDArray[np.float64],
@@ -124,22 +148,7 @@ def _query_word(
     s = math.sqrt(pairwise_sum(zq, 0, m) / m)
     for k in range(m):
         zq[k] = 0.0 if s < flat else (q[k] - mu) / s
-    # running sum of zq with a leading zero, read at the PAA cell edges
-    c = np.empty(m + 1)
-    c[0] = 0.0
-    c[1] = zq[0]
-    for k in range(1, m):
-        c[k + 1] = c[k] + zq[k]
-    step = m / w
-    scale = w / m
-    prev = 0.0
-    for k in range(w + 1):
-        pos = k * step
-        j = min(math.floor(pos), m - 1)
-        cum = c[j] + (pos - j) * zq[j]
-        if k:
-            word[k - 1] = _symbol((cum - prev) * scale, bp)
-        prev = cum
+    _paa_word(zq, m, w, bp, word)
 
 
 @numba.njit(cache=True, error_model="numpy")

@@ -141,7 +141,7 @@ def viterbi_chains(
     use_limit: bool,
     cost: NDArray,  # out (S, m)
     start: NDArray,  # out (S, m) int64
-    back: NDArray,  # out flat int16, room for every chain's (n - 1) x M pointers
+    back: NDArray,  # out flat int16 (int32 past 32767), room for every chain's (n - 1) x M pointers
     back_at: NDArray,  # out (S,) int64: where chain s's pointers start in ``back`` (-1: dropped)
 ) -> None:
     """:func:`viterbi_chain` for every chain of a pass; dropped chains take no room in ``back``."""

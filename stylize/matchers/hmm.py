@@ -157,8 +157,8 @@ def profiles_many(requests: Sequence[tuple[MotionCurve, Sequence[Query], dict]])
     """
     preps = []
     bands = set()
+    names = (*PARAMETERS, "free")  # the keywords of _prepare
     for motion, queries, kw in requests:
-        names = ("band", "hmm_step", "feature_frames", "lam", "free", "threshold", "hmm_form")
         o = {k: kw[k] for k in names if k in kw}
         bands.add(o.get("band", _D.band))
         preps.append(_prepare(motion, queries, **o))
